@@ -33,6 +33,7 @@ import logging
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.sparse as sp
 from skfem import asm
 from skfem.element import DiscreteField
 from skfem.quadrature import get_quadrature
@@ -117,12 +118,28 @@ def _rule(dim, order):
     return X.T, W
 
 
+def _det_inv(J):
+    """Determinants ``(ns,)`` and inverses ``(ns, d, d)`` of 2x2 / 3x3 Jacobians,
+    in closed form (adjugate / det): numpy's batched LAPACK calls cost more
+    than the arithmetic on thousands of tiny matrices."""
+    if J.shape[-1] == 2:
+        a, b, c, d = J[:, 0, 0], J[:, 0, 1], J[:, 1, 0], J[:, 1, 1]
+        det = a * d - b * c
+        inv = np.stack([np.stack([d, -b], axis=1), np.stack([-c, a], axis=1)], axis=1)
+        return det, inv / det[:, None, None]
+    c0, c1, c2 = J[:, :, 0], J[:, :, 1], J[:, :, 2]  # columns
+    r0, r1, r2 = np.cross(c1, c2), np.cross(c2, c0), np.cross(c0, c1)  # rows of adj(J)
+    det = np.einsum("nd,nd->n", c0, r0)
+    return det, np.stack([r0, r1, r2], axis=1) / det[:, None, None]
+
+
 def _map(verts, Xref, W):
-    """Physical points ``(ns, nq, dim)``, ``dx (ns, nq)`` and Jacobians of simplices."""
+    """Physical points ``(ns, nq, dim)``, ``dx (ns, nq)``, Jacobians and their inverses."""
     J = np.transpose(verts[:, 1:, :] - verts[:, :1, :], (0, 2, 1))  # (ns, d, d), columns e_k
     x = verts[:, None, 0, :] + np.einsum("sdk,qk->sqd", J, Xref)
-    detJ = np.abs(np.linalg.det(J))
-    return x, detJ[:, None] * W[None, :], J
+    with np.errstate(divide="ignore", invalid="ignore"):  # flat simplices never reach here
+        detJ, invJ = _det_inv(J)
+    return x, np.abs(detJ)[:, None] * W[None, :], invJ
 
 
 @dataclass
@@ -194,11 +211,10 @@ class Assembler:
         d = self.tess.dim
         verts = self.tess.points[self.tess.simplices[simp]]
         Xref, W = _rule(d, order)
-        x, dx, J = _map(verts, Xref, W)
+        x, dx, invJ = _map(verts, Xref, W)
         lam = np.c_[1.0 - Xref.sum(axis=1), Xref]  # (nq, d+1)
-        ref_grad = np.vstack([-np.ones(d), np.eye(d)])  # (d+1, d)
-        invJ = np.linalg.inv(J)  # (ns, d, d)
-        grad = np.einsum("ik,skd->sid", ref_grad, invJ)  # (ns, d+1, d): dN_i/dx_d
+        # dN_i/dx_d (ns, d+1, d): rows of J^-1 for N_1..N_d, minus their sum for N_0
+        grad = np.concatenate([-invJ.sum(axis=1, keepdims=True), invJ], axis=1)
         ns, nq = dx.shape
         phi = np.broadcast_to(lam.T[:, None, :], (d + 1, ns, nq))
         dphi = np.broadcast_to(np.transpose(grad, (1, 2, 0))[..., None], (d + 1, d, ns, nq))
@@ -263,6 +279,65 @@ class Assembler:
         if not callable(f):
             raise ValueError("f must be a callable f(x) with x of shape (n, dim)")
         return asm(models.source_load(f), self.bases("load"))
+
+    def flow_operators(self):
+        """``(K, M_lumped, G)`` assembled in one pass over shared sparsity.
+
+        Same matrices as :meth:`K`, :meth:`M_lumped` and :meth:`G` (to
+        round-off) when the three use the same quadrature orders, as in the
+        flow solver; otherwise they are assembled separately. The element
+        integrals are the same sums over the same precomputed bases that
+        ``skfem.asm`` forms, but the COO-to-CSR conversion (sort and sum of
+        duplicates), which dominates ``asm`` on small meshes, is done once
+        for ``K`` and every ``G_d``.
+        """
+        keys = {op: (self.orders[op], self.simplex_orders[op]) for op in ("K", "M", "G")}
+        if len(set(keys.values())) > 1:
+            return self.K(), self.M_lumped(), self.G()
+        d = self.tess.dim
+        n = len(self.tess.points)
+        rows, cols, kvals, gvals = [], [], [], [[] for _ in range(d)]
+        ml = np.zeros(n)
+        for b in self.bases("K"):
+            dofs = b.element_dofs  # (m, ne)
+            m, ne = dofs.shape
+            # element matrices laid out (i, j, e), sums over d written out: einsum
+            # on the broadcast basis arrays was 3x slower
+            if b.dx.shape[1] == 1:  # one point: constant gradients (P1 simplices)
+                dphi = np.ascontiguousarray(b.dphi[..., 0])  # (m, d, ne)
+                phi, dx = b.phi[..., 0], b.dx[:, 0]
+                ke = sum(dphi[:, None, k] * dphi[None, :, k] for k in range(d)) * dx
+                pdx = phi * dx
+                ge = [pdx[:, None] * dphi[None, :, k] for k in range(d)]
+                mle = pdx
+            else:
+                pdx = b.phi * b.dx  # (m, ne, nq)
+                ke = sum(np.einsum("ieq,jeq->ije", b.dphi[:, k] * b.dx, b.dphi[:, k])
+                         for k in range(d))
+                ge = [np.einsum("ieq,jeq->ije", pdx, b.dphi[:, k]) for k in range(d)]
+                mle = pdx.sum(axis=2)
+            ml += np.bincount(dofs.ravel(), weights=mle.ravel(), minlength=n)
+            rows.append(np.broadcast_to(dofs[:, None, :], (m, m, ne)).ravel())
+            cols.append(np.broadcast_to(dofs[None, :, :], (m, m, ne)).ravel())
+            kvals.append(ke.ravel())
+            for k in range(d):
+                gvals[k].append(ge[k].ravel())
+        key = np.concatenate(rows) * n + np.concatenate(cols)
+        order = np.argsort(key)  # (searchsorted of the unsorted keys was 3x slower)
+        sk = key[order]
+        first = np.r_[True, sk[1:] != sk[:-1]]
+        uk = sk[first]
+        pos = np.empty(len(key), np.int64)
+        pos[order] = np.cumsum(first) - 1
+        indices = uk % n
+        indptr = np.r_[0, np.cumsum(np.bincount(uk // n, minlength=n))]
+        nnz = len(uk)
+
+        def csr(vals):
+            data = np.bincount(pos, weights=np.concatenate(vals), minlength=nnz)
+            return sp.csr_matrix((data, indices, indptr), shape=(n, n))
+
+        return csr(kvals), ml, [csr(g) for g in gvals]
 
     def error_norms(self, u, exact, exact_grad, order=None):
         """L2 and H1-seminorm errors of a nodal field against an exact solution.

@@ -55,7 +55,7 @@ from .tessellation import Tessellation, _edge_det
 logger = logging.getLogger(__name__)
 
 __all__ = ["FluidProperties", "ParticleState", "FlowSolver", "FlowError", "initial_pressure",
-           "pressure_stabilization"]
+           "pressure_stabilization", "FLOW_AMG_OPTIONS"]
 
 
 #: One quadrature for all flow operators (K, M_L, G), so one basis per step:
@@ -63,6 +63,14 @@ __all__ = ["FluidProperties", "ParticleState", "FlowSolver", "FlowError", "initi
 #: 3 integrates K (degree 2), M_L (2) and G (3) exactly, in 3-D order 5.
 _FLOW_SIMPLEX_ORDERS = {"K": 1, "M": 1, "G": 1, "load": 1}
 _FLOW_ORDERS = {2: {"K": 3, "M": 3, "G": 3}, 3: {"K": 5, "M": 5, "G": 5}}
+
+
+#: PyAMG options of the flow's pressure solve: a direct (SuperLU) solve on
+#: levels below 500 unknowns instead of coarsening to 10. Measured on the
+#: pressure matrices of the h = a/34 dam break (2,300-2,800 unknowns): the
+#: RS setup drops from 6-7 to 4-5 ms (3 levels instead of 6) at the same
+#: CG iteration count.
+FLOW_AMG_OPTIONS = {"max_coarse": 500, "coarse_solver": "splu"}
 
 
 class FlowError(RuntimeError):
@@ -162,11 +170,17 @@ def pressure_stabilization(K, G, ML):
     non-incremental splitting introduces implicitly, but only on the
     non-linear part of ``p``.
     """
-    inv = sp.diags(np.where(ML > 0, 1.0 / np.where(ML > 0, ML, 1.0), 0.0))
-    S = K.copy()
-    for Gd in G:
-        S = S - Gd.T @ (inv @ Gd)
-    return sp.csr_matrix(S)
+    return sp.csr_matrix(K - _projected_gradient_product(G, ML))
+
+
+def _projected_gradient_product(G, ML):
+    """``Σ_d G_dᵀ M_L⁻¹ G_d`` as one sparse product of the stacked ``G`` (2.8x
+    faster than one product per direction; measured on 2,900 nodes)."""
+    w = np.where(ML > 0, 1.0 / np.where(ML > 0, ML, 1.0), 0.0)
+    Gc = sp.vstack(G, format="csr")
+    Gw = Gc.copy()
+    Gw.data = Gw.data * np.repeat(np.tile(w, len(G)), np.diff(Gc.indptr))
+    return Gc.T.tocsr() @ Gw
 
 
 def initial_pressure(tess, density, gravity, method="rs", wall_normal=None):
@@ -271,6 +285,8 @@ class FlowSolver:
         An element counts as inverted when its signed determinant falls
         below ``-inversion_tol * h**dim``.
     amg : {"rs", "sa"}
+    amg_options : dict, optional
+        PyAMG options of the pressure solve (default :data:`FLOW_AMG_OPTIONS`).
     rtol : float
         CG tolerance of the pressure solve.
     """
@@ -294,6 +310,7 @@ class FlowSolver:
     max_halvings: int = 6
     inversion_tol: float = 0.01
     amg: str = "rs"
+    amg_options: dict = None
     rtol: float = 1e-8
     t: float = 0.0
     step_count: int = 0
@@ -331,6 +348,7 @@ class FlowSolver:
             s.wall_normal = np.where(nrm[:, None] > 0, s.wall_normal / nrm[:, None], 0.0)
         self._gravity = np.asarray(self.fluid.gravity, float)
         self._orders = _FLOW_ORDERS[d]
+        self._amg_options = FLOW_AMG_OPTIONS if self.amg_options is None else self.amg_options
         self._up = -self._gravity / np.linalg.norm(self._gravity)
         for k in ("tessellation", "tess_delaunay", "tess_merge", "tess_alpha", "node_management",
                   "assembly", "pressure_setup", "pressure_solve", "rest"):
@@ -342,10 +360,16 @@ class FlowSolver:
         lo, hi = self.domain
         return np.any((x < lo) | (x > hi), axis=1)
 
-    def tessellate(self):
+    def tessellate(self, incremental=False):
         """Tessellation of the current nodes (alpha-shape with walls)."""
         s = self.state
-        return Tessellation(s.x, alpha=self.alpha, h=self.h, is_wall=s.is_wall)
+        return Tessellation(s.x, alpha=self.alpha, h=self.h, is_wall=s.is_wall,
+                            incremental=incremental)
+
+    def _add_tess_timings(self, tess):
+        for k, v in tess.timings.items():
+            self.timings["tess_" + k] += v
+        return sum(tess.timings.values())
 
     def cfl_dt(self):
         """Largest stable step ``min(dt_max, C h / max|v_fluid|)``."""
@@ -553,21 +577,22 @@ class FlowSolver:
         t0 = time.perf_counter()
         if self.remove_gamma:
             self._remove_close()
-        tess = self.tessellate()
-        if self.insert_omega and self.step_count % self.insert_every == 0:
+        insert = bool(self.insert_omega) and self.step_count % self.insert_every == 0
+        tess = self.tessellate(incremental=insert)
+        self._add_tess_timings(tess)
+        if insert:
             tn = time.perf_counter()
             inserted = self._insert_nodes(tess)
+            staged = 0.0
             if inserted:
-                tess = self.tessellate()
-            self.timings["node_management"] += time.perf_counter() - tn
-        for k, v in tess.timings.items():
-            self.timings["tess_" + k] += v
+                # Qhull inserts the new nodes into the existing triangulation
+                tess = tess.add_points(self.state.x[-inserted:])
+                staged = self._add_tess_timings(tess)
+            self.timings["node_management"] += time.perf_counter() - tn - staged
         s = self.state
         t1 = time.perf_counter()
         A = Assembler(tess, orders=self._orders, simplex_orders=_FLOW_SIMPLEX_ORDERS)
-        K = A.K()
-        ML = A.M_lumped()
-        G = A.G()
+        K, ML, G = A.flow_operators()
         t2 = time.perf_counter()
         self.timings["tessellation"] += t1 - t0
         self.timings["assembly"] += t2 - t1
@@ -585,7 +610,8 @@ class FlowSolver:
         Kp_old = K @ p_old if self.theta > 0 else 0.0
         Kpress = K
         if self.stabilization > 0:
-            Kpress = K + self.stabilization * pressure_stabilization(K, G, ML)
+            c = self.stabilization  # K + c (K - Σ G_dᵀ M_L⁻¹ G_d), in one pass
+            Kpress = sp.csr_matrix((1.0 + c) * K - c * _projected_gradient_product(G, ML))
         averager = self._wall_averager(tess) if self.wall == "slip" else None
         halvings = 0
         solve_cache = {}  # a halving changes only the right-hand side
@@ -596,7 +622,8 @@ class FlowSolver:
             v_star = self._apply_walls(v_star, averager)
             rhs = -(rho / dt) * divergence(G, v_star) + self.theta * Kp_old
             p_new, info = solve_dirichlet(Kpress, rhs, p_zero, 0.0, x0=p_old,
-                                          method=self.amg, rtol=self.rtol, cache=solve_cache)
+                                          method=self.amg, rtol=self.rtol, cache=solve_cache,
+                                          amg_options=self._amg_options)
             t_setup += info.setup_time
             t_solve += info.solve_time
             dp = p_new - self.theta * p_old

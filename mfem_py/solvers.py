@@ -52,7 +52,7 @@ class SolveInfo:
     method: str
 
 
-def amg_solver(A, method="rs"):
+def amg_solver(A, method="rs", options=None):
     """PyAMG hierarchy for an SPD matrix.
 
     Parameters
@@ -61,17 +61,22 @@ def amg_solver(A, method="rs"):
     method : {"rs", "sa"}
         Ruge–Stüben (classical; the faster on these matrices in the notes'
         measurements) or smoothed aggregation.
+    options : dict, optional
+        Keyword arguments of ``pyamg.ruge_stuben_solver`` /
+        ``smoothed_aggregation_solver`` (e.g. ``max_coarse``, ``coarse_solver``).
     """
     A = sp.csr_matrix(A)
+    options = dict(options or {})
     if method == "rs":
-        return pyamg.ruge_stuben_solver(A)
+        return pyamg.ruge_stuben_solver(A, **options)
     if method == "sa":
-        return pyamg.smoothed_aggregation_solver(A, symmetry="symmetric")
+        options.setdefault("symmetry", "symmetric")
+        return pyamg.smoothed_aggregation_solver(A, **options)
     raise ValueError(f"unknown AMG method {method!r}; use 'rs' or 'sa'")
 
 
 def solve_dirichlet(A, b, dirichlet=None, values=0.0, x0=None, method="rs", rtol=1e-10,
-                    maxiter=1000, cache=None):
+                    maxiter=1000, cache=None, amg_options=None):
     """Solve ``A x = b`` with ``x = values`` on the Dirichlet nodes, by AMG-preconditioned CG.
 
     Parameters
@@ -95,6 +100,8 @@ def solve_dirichlet(A, b, dirichlet=None, values=0.0, x0=None, method="rs", rtol
         ``A``, Dirichlet nodes and method but new right-hand sides (e.g. the
         time-step halvings of one flow step): the condensed matrix and the AMG
         hierarchy are built once. ``setup_time`` is then 0 for the reuses.
+    amg_options : dict, optional
+        Passed to :func:`amg_solver`.
 
     Returns
     -------
@@ -137,7 +144,7 @@ def solve_dirichlet(A, b, dirichlet=None, values=0.0, x0=None, method="rs", rtol
         AII = A[I][:, I]
         AIF = A[I][:, fixed]
         t0 = time.perf_counter()
-        ml = amg_solver(AII, method)
+        ml = amg_solver(AII, method, amg_options)
         if cache is not None:
             cache.update(key=key, AII=AII, AIF=AIF, ml=ml, A=A_in)  # A_in alive: id stays valid
         t1 = time.perf_counter()

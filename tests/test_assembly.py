@@ -109,3 +109,25 @@ def test_load_requires_callable_and_integrates_polynomials():
         A.load(3.0)
     f = A.load(lambda x: x[:, 0] * x[:, 1])
     assert f.sum() == pytest.approx(0.25, rel=1e-13)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_flow_operators_equal_separate_assembly(dim):
+    # a jittered lattice with a merged block: simplices and polytopes, flow orders
+    from mfem_py.flow import _FLOW_ORDERS, _FLOW_SIMPLEX_ORDERS
+    rng = np.random.default_rng(7)
+    n = (6, 5) if dim == 2 else (4, 3, 3)
+    p = lattice(np.zeros(dim), np.array(n, float), 1.0)
+    p[len(p) // 2:] += rng.uniform(-0.2, 0.2, (len(p) - len(p) // 2, dim))
+    tess = Tessellation(p)
+    assert tess.element_size.max() > dim + 1 and tess.element_size.min() == dim + 1
+    A = Assembler(tess, orders=_FLOW_ORDERS[dim], simplex_orders=_FLOW_SIMPLEX_ORDERS)
+    K, ML, G = A.flow_operators()
+    assert _rel(K, A.K()) < 1e-13
+    assert np.allclose(ML, A.M_lumped(), rtol=1e-13, atol=0)
+    for Gd, Gref in zip(G, A.G()):
+        assert _rel(Gd, Gref) < 1e-13
+    assert K.has_canonical_format
+    # different orders per operator: falls back to separate assembly, same result
+    K2, ML2, G2 = Assembler(tess).flow_operators()
+    assert _rel(K2, Assembler(tess).K()) < 1e-13
