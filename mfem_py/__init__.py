@@ -26,7 +26,7 @@ from .interpolate import evaluate, locate, probe_matrix
 from .poisson import PoissonResult, solve_poisson
 from .shape import barycentric, laplace_shape, laplace_shape_2d, laplace_shape_3d
 from .solvers import SolveInfo, amg_solver, solve_dirichlet
-from .tessellation import Tessellation
+from .tessellation import CoincidentNodesError, Tessellation
 
 __version__ = "0.1.0"
 
@@ -35,7 +35,7 @@ logging.getLogger(__name__).addHandler(logging.NullHandler())
 __all__ = [
     "__version__", "geometry", "sph",
     # tessellation and shape functions
-    "Tessellation", "laplace_shape", "laplace_shape_2d", "laplace_shape_3d", "barycentric",
+    "Tessellation", "CoincidentNodesError", "laplace_shape", "laplace_shape_2d", "laplace_shape_3d", "barycentric",
     "evaluate", "locate", "probe_matrix",
     # Galerkin operators and solvers
     "Assembler", "PrecomputedBasis", "stiffness", "mass", "lumped_mass", "gradient",

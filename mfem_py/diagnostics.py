@@ -47,6 +47,9 @@ __all__ = [
 ]
 
 
+#: Up to this many probe-node pairs, probe distances are computed directly.
+_DIRECT_PROBE_PAIRS = 2_000_000
+
 def _points_mask(points, fluid_mask):
     points = np.asarray(points, dtype=float)
     if points.ndim != 2:
@@ -240,7 +243,13 @@ def probe_values(points, values, probes, radius, weights="wendland", fill_value=
         raise ValueError(f"radius must be positive, got {radius}")
     m = len(probes)
     vals2 = values.reshape(len(values), -1)
-    if len(points):
+    if len(points) and m * len(points) <= _DIRECT_PROBE_PAIRS:
+        # a few probes (the dam break's three): direct distances, no k-d tree
+        # build over every node (0.6 ms of each step's diagnostics at 3,000 nodes)
+        dd = np.sqrt(((probes[:, None, :] - points[None, :, :]) ** 2).sum(axis=2))
+        i, j = np.nonzero(dd <= radius)
+        d = dd[i, j]
+    elif len(points):
         dist = cKDTree(probes).sparse_distance_matrix(cKDTree(points), radius,
                                                       output_type="ndarray")
         i, j, d = dist["i"], dist["j"], dist["v"]

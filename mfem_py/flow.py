@@ -360,11 +360,29 @@ class FlowSolver:
         lo, hi = self.domain
         return np.any((x < lo) | (x > hi), axis=1)
 
-    def tessellate(self, incremental=False):
+    def tessellate(self, incremental=False, validate=True):
         """Tessellation of the current nodes (alpha-shape with walls)."""
         s = self.state
         return Tessellation(s.x, alpha=self.alpha, h=self.h, is_wall=s.is_wall,
-                            incremental=incremental)
+                            incremental=incremental, validate=validate)
+
+    def _tessellate_merged(self, incremental):
+        """Tessellate; if two nodes are closer than ``merge_tol * h``, merge them and
+        tessellate again. Returns ``(tess, n_merged)``.
+
+        The shortest Delaunay edge is the smallest node distance, so the
+        tessellation itself tells whether a merge is needed; the k-d tree
+        search for the pairs runs only then (it cost 0.9 ms per step).
+        """
+        tol = self.merge_tol * self.h
+        try:
+            tess = self.tessellate(incremental, validate=False)
+            if tess.min_edge >= tol:
+                return tess, 0
+        except ValueError:  # coincident within round-off: Qhull left nodes out
+            pass
+        merged = self._merge_coincident()
+        return self.tessellate(incremental, validate=False), merged
 
     def _add_tess_timings(self, tess):
         for k, v in tess.timings.items():
@@ -557,7 +575,6 @@ class FlowSolver:
             raise FlowError(f"NaN/inf in the state of {int(bad.sum())} node(s) (ids "
                             f"{s.ids[bad][:5].tolist()}) at step {self.step_count + 1}, "
                             f"t = {self.t:.6g} s")
-        merged = self._merge_coincident()
         s = self.state
         rho, mu, g = self.fluid.density, self.fluid.viscosity, self._gravity
         limit = self.cfl_dt()
@@ -578,7 +595,8 @@ class FlowSolver:
         if self.remove_gamma:
             self._remove_close()
         insert = bool(self.insert_omega) and self.step_count % self.insert_every == 0
-        tess = self.tessellate(incremental=insert)
+        tess, merged = self._tessellate_merged(insert)
+        s = self.state
         self._add_tess_timings(tess)
         if insert:
             tn = time.perf_counter()

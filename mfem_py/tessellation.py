@@ -46,10 +46,14 @@ from ._checks import as_points, check_positive, find_duplicates
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["Tessellation", "simplex_measure", "circumspheres"]
+__all__ = ["Tessellation", "CoincidentNodesError", "simplex_measure", "circumspheres"]
 
 #: Relative measure below which a simplex counts as flat (zero measure).
 FLAT_TOL = 1e-10
+
+
+class CoincidentNodesError(ValueError):
+    """Duplicate nodes, or nodes that coincide within round-off (Qhull left them out)."""
 
 
 def _edge_det(e):
@@ -133,6 +137,11 @@ class Tessellation:
         Build Qhull's triangulation in incremental mode, so that
         :meth:`add_points` can insert a few nodes without a new tessellation
         from scratch (measured on 3,000 nodes: 1.2 ms instead of 7 ms).
+    validate : bool
+        Check for bit-identical duplicate nodes and flat clouds before calling
+        Qhull. Callers that guarantee neither (the flow solver merges nodes
+        closer than a tolerance, see :attr:`min_edge`) may skip it; nodes that
+        Qhull leaves out are reported either way.
 
     Raises
     ------
@@ -150,7 +159,8 @@ class Tessellation:
     """
 
     def __init__(self, points, alpha=None, h=None, is_wall=None, delta=1e-9,
-                 sliver=0.01, qhull_options=None, incremental=False, _delaunay=None):
+                 sliver=0.01, qhull_options=None, incremental=False, validate=True,
+                 _delaunay=None):
         p = as_points(points)
         n, d = p.shape
         self.points = p
@@ -181,15 +191,17 @@ class Tessellation:
         self._h_in = h
         self._qhull_options = qhull_options
 
-        dup = find_duplicates(p)
-        if len(dup):
-            raise ValueError(f"{len(dup)} duplicate node pair(s), first {dup[:5].tolist()}; "
-                             "merge coincident nodes before tessellating")
-        centred = p - p.mean(axis=0)
-        sv = np.linalg.svd(centred[:: max(1, n // 20000)], compute_uv=False)
-        if sv[-1] <= 1e-12 * sv[0]:
-            what = "collinear" if d == 2 else "coplanar"
-            raise ValueError(f"all nodes are {what} (flat {d}-D cloud): cannot tessellate")
+        if validate:
+            dup = find_duplicates(p)
+            if len(dup):
+                raise CoincidentNodesError(
+                    f"{len(dup)} duplicate node pair(s), first {dup[:5].tolist()}; "
+                    "merge coincident nodes before tessellating")
+            centred = p - p.mean(axis=0)
+            sv = np.linalg.svd(centred[:: max(1, n // 20000)], compute_uv=False)
+            if sv[-1] <= 1e-12 * sv[0]:
+                what = "collinear" if d == 2 else "coplanar"
+                raise ValueError(f"all nodes are {what} (flat {d}-D cloud): cannot tessellate")
         t0 = time.perf_counter()
         if _delaunay is not None:
             tri = _delaunay  # from add_points: Qhull's incremental insertion, already done
@@ -203,7 +215,7 @@ class Tessellation:
                     from None
         if len(tri.coplanar):
             lost = tri.coplanar[:, 0]
-            raise ValueError(
+            raise CoincidentNodesError(
                 f"{len(lost)} node(s) coincide with others within round-off and were left out "
                 f"by Qhull (first {lost[:5].tolist()}); merge them before tessellating")
         tri._mfem_incremental = incremental or _delaunay is not None
@@ -215,13 +227,18 @@ class Tessellation:
         verts = p[self.simplices]
         # longest edge per simplex (one (S, d) temporary per edge: memory O(S))
         lmax = np.zeros(len(verts))
+        lmin = np.full(len(verts), np.inf)
         elen = []
         for i in range(d + 1):
             for j in range(i + 1, d + 1):
                 e = np.linalg.norm(verts[:, i] - verts[:, j], axis=1)
                 np.maximum(lmax, e, out=lmax)
+                np.minimum(lmin, e, out=lmin)
                 if h is None:
                     elen.append(e)
+        #: Shortest Delaunay edge: the closest pair of nodes is always joined by
+        #: a Delaunay edge, so this is the smallest node distance.
+        self.min_edge = float(lmin.min())
         if h is None:
             h = float(np.median(np.concatenate(elen)))
         self.h = h
@@ -287,7 +304,7 @@ class Tessellation:
         self.delaunay = None
         return Tessellation(np.vstack([self.points, q]), alpha=self.alpha, h=self._h_in,
                             is_wall=np.r_[self.is_wall, w], delta=self.delta,
-                            sliver=self.sliver, _delaunay=tri)
+                            sliver=self.sliver, validate=False, _delaunay=tri)
 
     # ------------------------------------------------------------------ EDT
     def _merge(self):
@@ -307,16 +324,20 @@ class Tessellation:
                (np.abs(r[s_idx] - r[t_idx]) <= ptol)
         s_idx, t_idx = s_idx[same], t_idx[same]
         good = np.flatnonzero(~flat)
-        # Components over non-flat simplices only.
-        adj = sp.coo_matrix((np.ones(len(s_idx)), (s_idx, t_idx)), shape=(S, S))
-        n_comp, label = connected_components(adj, directed=False)
-        # Chain check: every member within tolerance of the group's mean centre.
-        cnt = np.bincount(label[good], minlength=n_comp)
-        csum = np.stack([np.bincount(label[good], weights=c[good, k], minlength=n_comp)
-                         for k in range(self.dim)], axis=1)
-        gc = csum / np.maximum(cnt, 1)[:, None]
-        dev = np.linalg.norm(c[good] - gc[label[good]], axis=1)
-        broken = np.bincount(label[good], weights=(dev > tol[good]), minlength=n_comp) > 0
+        if s_idx.size == 0:  # nothing cospherical (a disordered cloud): one group each
+            n_comp, label = S, np.arange(S)
+            broken = np.zeros(S, bool)
+        else:
+            # Components over non-flat simplices only.
+            adj = sp.coo_matrix((np.ones(len(s_idx)), (s_idx, t_idx)), shape=(S, S))
+            n_comp, label = connected_components(adj, directed=False)
+            # Chain check: every member within tolerance of the group's mean centre.
+            cnt = np.bincount(label[good], minlength=n_comp)
+            csum = np.stack([np.bincount(label[good], weights=c[good, k], minlength=n_comp)
+                             for k in range(self.dim)], axis=1)
+            gc = csum / np.maximum(cnt, 1)[:, None]
+            dev = np.linalg.norm(c[good] - gc[label[good]], axis=1)
+            broken = np.bincount(label[good], weights=(dev > tol[good]), minlength=n_comp) > 0
         if broken.any():
             bad = np.flatnonzero(broken[label] & ~flat)
             logger.warning("EDT: %d chained group(s) (%d simplices) exceed the merge tolerance; "

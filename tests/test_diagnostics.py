@@ -197,3 +197,14 @@ def test_progress_without_stream():
     prog = Progress(1.0, stream=None)
     assert prog.update(0, 0.0, 0.1, 5, 0.0).startswith("step      0")
     prog.close()
+
+
+def test_probe_values_direct_and_tree_paths_agree(monkeypatch):
+    import mfem_py.diagnostics as dg
+    rng = np.random.default_rng(5)
+    pts, vals = rng.random((500, 2)), rng.random(500)
+    probes = rng.random((7, 2))
+    direct = probe_values(pts, vals, probes, radius=0.1)
+    monkeypatch.setattr(dg, "_DIRECT_PROBE_PAIRS", 0)
+    tree = probe_values(pts, vals, probes, radius=0.1)
+    assert np.allclose(direct, tree, rtol=1e-13, atol=0)

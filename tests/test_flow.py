@@ -8,6 +8,7 @@ from mfem_py.cases import dam_break_state, tank_state
 from mfem_py.flow import (FlowError, FlowSolver, FluidProperties, ParticleState,
                           pressure_stabilization)
 from mfem_py.geometry import jitter
+from mfem_py.tessellation import Tessellation
 
 G = 9.81
 
@@ -131,6 +132,24 @@ def test_coincident_nodes_are_merged_not_raised(caplog):
     with caplog.at_level(logging.INFO, logger="mfem_py.flow"):
         rec = sol.step(1e-4)
     assert rec.merged == 1 and len(sol.state.ids) == len(st.ids) - 1
+    assert "merged 1 coincident" in caplog.text
+
+
+def test_near_coincident_nodes_found_by_the_tessellation_are_merged(caplog):
+    # 1e-8 h apart: Qhull keeps both (above round-off), the shortest Delaunay
+    # edge reveals the pair (below merge_tol * h) and it is merged.
+    state, domain = _tank()
+    k = np.flatnonzero(state.fluid)[30]
+    st = ParticleState.from_points(np.vstack([state.x, state.x[k] + [1e-10, 0.0]]),
+                                   np.r_[state.is_wall, False],
+                                   np.vstack([state.wall_normal, [0.0, 0.0]]))
+    tess = Tessellation(st.x, alpha=1.25, h=0.01, is_wall=st.is_wall)
+    assert tess.min_edge == pytest.approx(1e-10, rel=1e-3)
+    sol = FlowSolver(st, FluidProperties(), 0.01, domain=domain, wall_top=0.15)
+    with caplog.at_level(logging.INFO, logger="mfem_py.flow"):
+        rec = sol.step(1e-4)
+    assert rec.merged == 1 and len(sol.state.ids) == len(st.ids) - 1
+    assert sol.last_tessellation.min_edge > 0.5 * 0.01
     assert "merged 1 coincident" in caplog.text
 
 

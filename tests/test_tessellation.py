@@ -4,7 +4,7 @@ import logging
 import numpy as np
 import pytest
 
-from mfem_py import Tessellation
+from mfem_py import CoincidentNodesError, Tessellation
 from mfem_py.geometry import jitter, lattice
 
 
@@ -193,3 +193,32 @@ def test_near_coincident_nodes_reported_not_lost():
     p = np.vstack([p, p[12] + 1e-15])
     with pytest.raises(ValueError, match="coincide|duplicate"):
         Tessellation(p)
+    # without the up-front checks Qhull's left-out node is still reported
+    with pytest.raises(CoincidentNodesError, match="coincide"):
+        Tessellation(p, validate=False)
+
+
+def test_min_edge_is_the_smallest_node_distance():
+    from scipy.spatial.distance import pdist
+    rng = np.random.default_rng(3)
+    for d in (2, 3):
+        p = rng.random((300, d))
+        assert Tessellation(p).min_edge == pytest.approx(pdist(p).min(), rel=1e-12)
+
+
+def test_incremental_insertion_equals_a_new_tessellation():
+    rng = np.random.default_rng(11)
+    p = rng.random((400, 2))
+    q = rng.random((5, 2)) * 0.8 + 0.1
+    w = np.zeros(400, bool)
+    w[:20] = True
+    full = Tessellation(np.vstack([p, q]), alpha=1.5, h=0.05, is_wall=np.r_[w, [False] * 5])
+    inc = Tessellation(p, alpha=1.5, h=0.05, is_wall=w, incremental=True).add_points(q)
+    key = lambda t: sorted(map(tuple, np.sort(t.simplices, axis=1).tolist()))
+    assert key(inc) == key(full)
+    assert np.array_equal(inc.kept[np.argsort(inc.element_centroid[:, 0])],
+                          full.kept[np.argsort(full.element_centroid[:, 0])])
+    assert inc.volume == pytest.approx(full.volume, rel=1e-14)
+    assert np.array_equal(inc.free_surface, full.free_surface)
+    with pytest.raises(ValueError, match="incremental"):
+        Tessellation(p).add_points(q)
