@@ -75,6 +75,62 @@ def amg_solver(A, method="rs", options=None):
     raise ValueError(f"unknown AMG method {method!r}; use 'rs' or 'sa'")
 
 
+class _VCycle:
+    """One V-cycle of a PyAMG hierarchy as a preconditioner, without PyAMG's per-call overhead.
+
+    The same cycle as ``ml.aspreconditioner()`` for hierarchies built with
+    the default smoothers (symmetric Gauss–Seidel before and after the
+    coarse correction, PyAMG's C kernel) and a direct coarse solve:
+    ``ml.solve(b, maxiter=1)`` additionally checks its arguments in every
+    relaxation call and computes residual norms, which on the flow's
+    2,700-unknown pressure systems was half of the 0.6 ms per application.
+    The coarse matrix is factorised here, once (PyAMG's ``splu`` does it at
+    the first application).
+    """
+
+    def __init__(self, ml):
+        from scipy.sparse.linalg import splu
+        levels = ml.levels
+        self.A = [sp.csr_matrix(lv.A) for lv in levels]
+        self.P = [lv.P for lv in levels[:-1]]
+        self.R = [lv.R for lv in levels[:-1]]
+        self.lu = splu(sp.csc_matrix(levels[-1].A))
+        n = self.A[0].shape[0]
+        self.shape = (n, n)
+
+    @staticmethod
+    def _smooth(A, x, b):
+        n = len(x)
+        pyamg.amg_core.gauss_seidel(A.indptr, A.indices, A.data, x, b, 0, n, 1)
+        pyamg.amg_core.gauss_seidel(A.indptr, A.indices, A.data, x, b, n - 1, -1, -1)
+
+    def _cycle(self, level, b):
+        if level == len(self.A) - 1:
+            return self.lu.solve(b)
+        A = self.A[level]
+        x = np.zeros_like(b)
+        self._smooth(A, x, b)
+        x += self.P[level] @ self._cycle(level + 1, self.R[level] @ (b - A @ x))
+        self._smooth(A, x, b)
+        return x
+
+    def __call__(self, b):
+        return self._cycle(0, np.ascontiguousarray(b, dtype=float).ravel())
+
+    def as_operator(self):
+        from scipy.sparse.linalg import LinearOperator
+        return LinearOperator(self.shape, matvec=self, dtype=float)
+
+
+def _preconditioner(ml, options):
+    """Lean V-cycle when the hierarchy uses the default smoothers and ``splu``."""
+    o = options or {}
+    if ("presmoother" in o or "postsmoother" in o or o.get("coarse_solver") != "splu"
+            or len(ml.levels) < 2):
+        return ml.aspreconditioner()
+    return _VCycle(ml).as_operator()
+
+
 def solve_dirichlet(A, b, dirichlet=None, values=0.0, x0=None, method="rs", rtol=1e-10,
                     maxiter=1000, cache=None, amg_options=None):
     """Solve ``A x = b`` with ``x = values`` on the Dirichlet nodes, by AMG-preconditioned CG.
@@ -144,7 +200,7 @@ def solve_dirichlet(A, b, dirichlet=None, values=0.0, x0=None, method="rs", rtol
         AII = A[I][:, I]
         AIF = A[I][:, fixed]
         t0 = time.perf_counter()
-        ml = amg_solver(AII, method, amg_options)
+        ml = _preconditioner(amg_solver(AII, method, amg_options), amg_options)
         if cache is not None:
             cache.update(key=key, AII=AII, AIF=AIF, ml=ml, A=A_in)  # A_in alive: id stays valid
         t1 = time.perf_counter()
@@ -159,8 +215,7 @@ def solve_dirichlet(A, b, dirichlet=None, values=0.0, x0=None, method="rs", rtol
     if bnorm == 0.0:
         x[I] = 0.0
         return x, SolveInfo(0, 0.0, True, I.size, t1 - t0, 0.0, method)
-    xI, flag = cg(AII, rhs, x0=guess, rtol=rtol, maxiter=maxiter, M=ml.aspreconditioner(),
-                  callback=cb)
+    xI, flag = cg(AII, rhs, x0=guess, rtol=rtol, maxiter=maxiter, M=ml, callback=cb)
     t2 = time.perf_counter()
     res = float(np.linalg.norm(rhs - AII @ xI) / bnorm)
     info = SolveInfo(count[0], res, flag == 0, I.size, t1 - t0, t2 - t1, method)

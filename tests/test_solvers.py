@@ -105,3 +105,27 @@ def test_cache_reuses_the_hierarchy_for_a_new_rhs(system):
     # another Dirichlet set is not served from the cache
     x3, i3 = solve_dirichlet(K, b, D[:-3], rtol=1e-12, cache=cache)
     assert i3.setup_time > 0.0
+
+
+@pytest.mark.parametrize("method", ["rs", "sa"])
+def test_lean_vcycle_is_pyamgs_vcycle(method):
+    import pyamg
+    from mfem_py.solvers import _VCycle, amg_solver
+    rng = np.random.default_rng(2)
+    A = pyamg.gallery.poisson((60, 60), format="csr")
+    ml = amg_solver(A, method, {"max_coarse": 300, "coarse_solver": "splu"})
+    assert len(ml.levels) >= 3
+    b = rng.random(A.shape[0])
+    ref = ml.aspreconditioner() @ b
+    assert np.abs(_VCycle(ml)(b) - ref).max() <= 1e-13 * np.abs(ref).max()
+
+
+def test_flow_amg_options_solve_matches_direct(system):
+    from mfem_py.flow import FLOW_AMG_OPTIONS
+    tess, K, b = system
+    D = tess.boundary_nodes
+    x, info = solve_dirichlet(K, b, D, 0.0, rtol=1e-12, amg_options=FLOW_AMG_OPTIONS)
+    I = np.setdiff1d(np.arange(len(b)), D)
+    ref = np.zeros(len(b))
+    ref[I] = spsolve(K[I][:, I].tocsc(), b[I])
+    assert info.converged and np.abs(x - ref).max() <= 1e-9 * np.abs(ref).max()
