@@ -226,21 +226,24 @@ class Tessellation:
 
         verts = p[self.simplices]
         # longest edge per simplex (one (S, d) temporary per edge: memory O(S))
+        # squared edge lengths per simplex (one (S, d) temporary per edge: memory O(S))
         lmax = np.zeros(len(verts))
         lmin = np.full(len(verts), np.inf)
         elen = []
         for i in range(d + 1):
             for j in range(i + 1, d + 1):
-                e = np.linalg.norm(verts[:, i] - verts[:, j], axis=1)
+                e = verts[:, i] - verts[:, j]
+                e = np.einsum("nd,nd->n", e, e)
                 np.maximum(lmax, e, out=lmax)
                 np.minimum(lmin, e, out=lmin)
                 if h is None:
                     elen.append(e)
+        lmax = np.sqrt(lmax)
         #: Shortest Delaunay edge: the closest pair of nodes is always joined by
         #: a Delaunay edge, so this is the smallest node distance.
-        self.min_edge = float(lmin.min())
+        self.min_edge = float(np.sqrt(lmin.min()))
         if h is None:
-            h = float(np.median(np.concatenate(elen)))
+            h = float(np.sqrt(np.median(np.concatenate(elen))))
         self.h = h
         node_h = np.broadcast_to(np.asarray(h, float), (n,))
         self._node_h = node_h
@@ -328,16 +331,23 @@ class Tessellation:
             n_comp, label = S, np.arange(S)
             broken = np.zeros(S, bool)
         else:
-            # Components over non-flat simplices only.
-            adj = sp.coo_matrix((np.ones(len(s_idx)), (s_idx, t_idx)), shape=(S, S))
-            n_comp, label = connected_components(adj, directed=False)
-            # Chain check: every member within tolerance of the group's mean centre.
-            cnt = np.bincount(label[good], minlength=n_comp)
-            csum = np.stack([np.bincount(label[good], weights=c[good, k], minlength=n_comp)
-                             for k in range(self.dim)], axis=1)
-            gc = csum / np.maximum(cnt, 1)[:, None]
-            dev = np.linalg.norm(c[good] - gc[label[good]], axis=1)
-            broken = np.bincount(label[good], weights=(dev > tol[good]), minlength=n_comp) > 0
+            # Components of the graph of cospherical pairs, on the simplices in a pair
+            # only (the rest are singletons): O(pairs), not O(S), per call.
+            inv_nodes, loc = np.unique(np.r_[s_idx, t_idx], return_inverse=True)
+            m = len(inv_nodes)
+            adj = sp.coo_matrix((np.ones(len(s_idx)), (loc[:len(s_idx)], loc[len(s_idx):])),
+                                shape=(m, m))
+            n_sub, sub = connected_components(adj, directed=False)
+            label = np.arange(S) + n_sub  # singletons after the groups
+            label[inv_nodes] = sub
+            n_comp = S + n_sub
+            # Chain check: every member within tolerance of its group's mean centre.
+            cnt = np.bincount(sub, minlength=n_sub)
+            gc = np.stack([np.bincount(sub, weights=c[inv_nodes, k], minlength=n_sub)
+                           for k in range(self.dim)], axis=1) / cnt[:, None]
+            dev = np.linalg.norm(c[inv_nodes] - gc[sub], axis=1)
+            broken = np.zeros(n_comp, bool)
+            broken[:n_sub] = np.bincount(sub, weights=(dev > tol[inv_nodes]), minlength=n_sub) > 0
         if broken.any():
             bad = np.flatnonzero(broken[label] & ~flat)
             logger.warning("EDT: %d chained group(s) (%d simplices) exceed the merge tolerance; "
