@@ -65,12 +65,25 @@ _FLOW_SIMPLEX_ORDERS = {"K": 1, "M": 1, "G": 1, "load": 1}
 _FLOW_ORDERS = {2: {"K": 3, "M": 3, "G": 3}, 3: {"K": 5, "M": 5, "G": 5}}
 
 
-#: PyAMG options of the flow's pressure solve: a direct (SuperLU) solve on
-#: levels below 500 unknowns instead of coarsening to 10. Measured on the
-#: pressure matrices of the h = a/34 dam break (2,300-2,800 unknowns): the
-#: RS setup drops from 6-7 to 4-5 ms (3 levels instead of 6) at the same
-#: CG iteration count.
-FLOW_AMG_OPTIONS = {"max_coarse": 500, "coarse_solver": "splu"}
+#: PyAMG options of the flow's pressure solve, per method. The hierarchy is
+#: built from the plain ``K`` (7 nonzeros per row in 2-D), not from the
+#: stabilised pressure matrix (18): ``K <= K + cS <= (1 + c) K``, so it
+#: preconditions CG on the latter as well. Measured on four pressure systems
+#: of the h = a/34 dam break (2,300-2,800 unknowns, setup + CG to 1e-8, best
+#: of 7): RS on the pressure matrix coarsened to 10 unknowns 16.7 ms; RS with a
+#: direct solve below 500 unknowns 11.4 ms; the same on K 10.1 ms;
+#: unsmoothed aggregation on K with a direct coarse solve 8.1 ms (setup 2 ms
+#: instead of 6, 25-34 CG iterations instead of 11-13). Unsmoothed
+#: aggregation degrades with every further level (44 iterations at a/70, 68
+#: at a/141 with three or more levels), so it is used as a two-level method:
+#: about 27 iterations at every size, and per dam-break step (setup + CG,
+#: first 0.1-0.5 s of T) 6.8 / 15.5 / 26.4 / 114 ms against RS's
+#: 10.0 / 16.5 / 25.9 / 120 ms at a/34, a/50, a/70, a/141 (2,300 to 40,000
+#: fluid nodes). In 3-D the coarse direct solve would fill in: RS there.
+FLOW_AMG_OPTIONS = {
+    "sa": {"smooth": None, "max_levels": 2, "coarse_solver": "splu"},
+    "rs": {"max_coarse": 500, "coarse_solver": "splu"},
+}
 
 
 class FlowError(RuntimeError):
@@ -284,9 +297,12 @@ class FlowSolver:
     inversion_tol : float
         An element counts as inverted when its signed determinant falls
         below ``-inversion_tol * h**dim``.
-    amg : {"rs", "sa"}
+    amg : {"sa", "rs"}, optional
+        AMG of the pressure solve (default: two-level unsmoothed aggregation
+        in 2-D, Ruge–Stüben in 3-D; see :data:`FLOW_AMG_OPTIONS`).
     amg_options : dict, optional
-        PyAMG options of the pressure solve (default :data:`FLOW_AMG_OPTIONS`).
+        PyAMG options of the pressure solve (default
+        ``FLOW_AMG_OPTIONS[amg]``).
     rtol : float
         CG tolerance of the pressure solve.
     """
@@ -309,7 +325,7 @@ class FlowSolver:
     remove_gamma: float = None
     max_halvings: int = 6
     inversion_tol: float = 0.01
-    amg: str = "rs"
+    amg: str = None
     amg_options: dict = None
     rtol: float = 1e-8
     t: float = 0.0
@@ -348,7 +364,12 @@ class FlowSolver:
             s.wall_normal = np.where(nrm[:, None] > 0, s.wall_normal / nrm[:, None], 0.0)
         self._gravity = np.asarray(self.fluid.gravity, float)
         self._orders = _FLOW_ORDERS[d]
-        self._amg_options = FLOW_AMG_OPTIONS if self.amg_options is None else self.amg_options
+        if self.amg is None:
+            self.amg = "sa" if d == 2 else "rs"
+        if self.amg not in FLOW_AMG_OPTIONS:
+            raise ValueError(f"amg must be 'sa' or 'rs', got {self.amg!r}")
+        self._amg_options = (FLOW_AMG_OPTIONS[self.amg] if self.amg_options is None
+                             else self.amg_options)
         self._up = -self._gravity / np.linalg.norm(self._gravity)
         for k in ("tessellation", "tess_delaunay", "tess_merge", "tess_alpha", "node_management",
                   "assembly", "pressure_setup", "pressure_solve", "rest"):
@@ -641,7 +662,7 @@ class FlowSolver:
             rhs = -(rho / dt) * divergence(G, v_star) + self.theta * Kp_old
             p_new, info = solve_dirichlet(Kpress, rhs, p_zero, 0.0, x0=p_old,
                                           method=self.amg, rtol=self.rtol, cache=solve_cache,
-                                          amg_options=self._amg_options)
+                                          amg_options=self._amg_options, amg_matrix=K)
             t_setup += info.setup_time
             t_solve += info.solve_time
             dp = p_new - self.theta * p_old

@@ -132,7 +132,7 @@ def _preconditioner(ml, options):
 
 
 def solve_dirichlet(A, b, dirichlet=None, values=0.0, x0=None, method="rs", rtol=1e-10,
-                    maxiter=1000, cache=None, amg_options=None):
+                    maxiter=1000, cache=None, amg_options=None, amg_matrix=None):
     """Solve ``A x = b`` with ``x = values`` on the Dirichlet nodes, by AMG-preconditioned CG.
 
     Parameters
@@ -158,6 +158,11 @@ def solve_dirichlet(A, b, dirichlet=None, values=0.0, x0=None, method="rs", rtol
         hierarchy are built once. ``setup_time`` is then 0 for the reuses.
     amg_options : dict, optional
         Passed to :func:`amg_solver`.
+    amg_matrix : sparse matrix, shape (N, N), optional
+        Build the AMG hierarchy of this matrix (condensed alike) instead of
+        ``A``'s: any SPD matrix spectrally equivalent to ``A`` with fewer
+        nonzeros preconditions CG as well at a cheaper setup (the flow solver
+        passes the plain ``K`` for its stabilised pressure matrix).
 
     Returns
     -------
@@ -200,7 +205,8 @@ def solve_dirichlet(A, b, dirichlet=None, values=0.0, x0=None, method="rs", rtol
         AII = A[I][:, I]
         AIF = A[I][:, fixed]
         t0 = time.perf_counter()
-        ml = _preconditioner(amg_solver(AII, method, amg_options), amg_options)
+        P = AII if amg_matrix is None else sp.csr_matrix(amg_matrix)[I][:, I]
+        ml = _preconditioner(amg_solver(P, method, amg_options), amg_options)
         if cache is not None:
             cache.update(key=key, AII=AII, AIF=AIF, ml=ml, A=A_in)  # A_in alive: id stays valid
         t1 = time.perf_counter()

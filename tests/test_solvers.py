@@ -124,8 +124,13 @@ def test_flow_amg_options_solve_matches_direct(system):
     from mfem_py.flow import FLOW_AMG_OPTIONS
     tess, K, b = system
     D = tess.boundary_nodes
-    x, info = solve_dirichlet(K, b, D, 0.0, rtol=1e-12, amg_options=FLOW_AMG_OPTIONS)
     I = np.setdiff1d(np.arange(len(b)), D)
+    A = K + 0.5 * sp.diags(np.r_[np.ones(len(b) // 2), np.zeros(len(b) - len(b) // 2)]) @ K
+    A = sp.csr_matrix(0.5 * (A + A.T))  # SPD, spectrally equivalent to K, more work per row
     ref = np.zeros(len(b))
-    ref[I] = spsolve(K[I][:, I].tocsc(), b[I])
-    assert info.converged and np.abs(x - ref).max() <= 1e-9 * np.abs(ref).max()
+    ref[I] = spsolve(A[I][:, I].tocsc(), b[I])
+    for method, opts in FLOW_AMG_OPTIONS.items():
+        for amg_matrix in (None, K):
+            x, info = solve_dirichlet(A, b, D, 0.0, rtol=1e-12, method=method, amg_options=opts,
+                                      amg_matrix=amg_matrix)
+            assert info.converged and np.abs(x - ref).max() <= 1e-9 * np.abs(ref).max()
