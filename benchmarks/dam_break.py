@@ -11,6 +11,11 @@ dimensionless problem as PySPH's stock 2-D dam break at t = 0.6 s) at about
 2,300 fluid nodes. The larger sizes run to ``--T-large`` (default 0.5) only,
 which is enough for a stable per-step breakdown.
 
+Each size also reports a calibration (best of 20 Qhull Delaunay calls on
+3,000 random points, before and after the run): on a shared machine the
+same code runs up to 40 % slower at busy times, and the calibration tells
+such runs apart.
+
 Usage::
 
     python benchmarks/dam_break.py [--sizes 34 70 141] [--T-large 0.5]
@@ -23,6 +28,21 @@ import sys
 import time
 
 import numpy as np
+
+
+def calibration_ms(repeats=20):
+    """Best-of-``repeats`` wall ms of one Qhull Delaunay of 3,000 random points
+    (seed 0): a yardstick of the machine's speed at the time of the run, so
+    that runs on a shared machine can be compared (the same call took 6.7 to
+    10 ms on this machine within one hour)."""
+    from scipy.spatial import Delaunay
+    p = np.random.default_rng(0).random((3000, 2))
+    best = np.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        Delaunay(p)
+        best = min(best, time.perf_counter() - t0)
+    return 1e3 * best
 
 
 def bench(resolution, T_end):
@@ -63,11 +83,15 @@ def main(argv=None):
     args = ap.parse_args(argv)
     for k, res in enumerate(args.sizes):
         T = args.T_headline if k == 0 else args.T_large
+        cal0 = calibration_ms()
         r = bench(res, T)
+        r["calibration_qhull_3000_ms"] = [round(cal0, 3), round(calibration_ms(), 3)]
         ps = r["per_step_ms"]
         print(f"a/{res}: {r['n_fluid']} fluid (+{r['n_wall']} wall) nodes, {r['steps']} steps to "
               f"T = {T}: {r['cpu_s']:.1f} s CPU, {r['wall_s']:.1f} s wall "
-              f"(solver {r['solver_cpu_s']:.1f} s CPU)")
+              f"(solver {r['solver_cpu_s']:.1f} s CPU; calibration Qhull(3000) "
+              f"{r['calibration_qhull_3000_ms'][0]:.2f} / {r['calibration_qhull_3000_ms'][1]:.2f} ms "
+              "before / after)")
         print("   per step (ms): " + ", ".join(f"{k} {v:.1f}" for k, v in ps.items()))
         print("JSON " + json.dumps(r), flush=True)
     return 0
