@@ -6,8 +6,9 @@ Every step (DESIGN §2.6):
 2. re-tessellate all nodes with the alpha-shape (:class:`Tessellation`);
    free-surface nodes (boundary nodes that are not wall nodes) get ``p = 0``;
 3. assemble ``K``, the lumped mass ``M_L`` and ``G`` (:class:`Assembler`);
-4. explicit predictor
-   ``v* = vⁿ + Δt [g − (μ/ρ) K vⁿ / M_L − θ (1/ρ) G pⁿ / M_L]``;
+4. predictor
+   ``v* = vⁿ + Δt [g − (μ/ρ) K v / M_L − θ (1/ρ) G pⁿ / M_L]``, explicit
+   except for the diagonal of the viscous term (:func:`viscous_predictor`);
 5. pressure Poisson ``K pⁿ⁺¹ = −(ρ/Δt) D v* + θ K pⁿ`` with ``p = 0`` on the
    free surface, by PyAMG-preconditioned CG warm-started from ``pⁿ``;
 6. explicit correction ``vⁿ⁺¹ = v* − (Δt/ρ) G (pⁿ⁺¹ − θ pⁿ) / M_L``;
@@ -55,7 +56,7 @@ from .tessellation import Tessellation, _edge_det
 logger = logging.getLogger(__name__)
 
 __all__ = ["FluidProperties", "ParticleState", "FlowSolver", "FlowError", "initial_pressure",
-           "pressure_stabilization", "FLOW_AMG_OPTIONS"]
+           "pressure_stabilization", "viscous_predictor", "FLOW_AMG_OPTIONS"]
 
 
 #: One quadrature for all flow operators (K, M_L, G), so one basis per step:
@@ -194,6 +195,37 @@ def _projected_gradient_product(G, ML):
     Gw = Gc.copy()
     Gw.data = Gw.data * np.repeat(np.tile(w, len(G)), np.diff(Gc.indptr))
     return Gc.T.tocsr() @ Gw
+
+
+def viscous_predictor(v, Kv, Kdiag, ML, nu, dt, acc):
+    """Predictor ``v*`` with the viscous term point-implicit in the diagonal of ``K``.
+
+    ``v*_i = (v_i + Δt a_i − Δt ν (K v − K_ii v)_i / M_i) / (1 + σ_i)``,
+    ``σ_i = Δt ν K_ii / M_i`` (the diffusion number), with ``a`` the other
+    accelerations (gravity, old pressure). For ``σ ≪ 1`` this is the explicit
+    ``v + Δt (a − ν K v / M)`` to ``O(σ²)`` (σ ~ 1e-4 for water at the dam
+    break's resolutions); it stays bounded when a sliver makes ``σ`` large,
+    where the explicit term is unstable: measured at h = a/40, a sliver of
+    three front-tip nodes pressed onto the floor (area 5e-5 h²) had σ = 336
+    and the explicit viscous term gave one node 116 m/s in one step; that
+    node then crossed the tank at a 70-fold smaller CFL step (12,088 steps
+    instead of ~650 for the run).
+
+    Parameters
+    ----------
+    v, Kv, acc : ndarray, shape (N, dim)
+        Velocities, ``K v`` and the other accelerations.
+    Kdiag, ML : ndarray, shape (N,)
+        Diagonal of ``K`` and lumped masses (nodes with ``ML <= 0`` get ``v + Δt a``).
+    nu : float
+        Kinematic viscosity μ/ρ.
+    dt : float
+    """
+    pos = ML > 0
+    inv = np.where(pos, 1.0 / np.where(pos, ML, 1.0), 0.0)
+    sigma = dt * nu * Kdiag * inv
+    off = Kv - Kdiag[:, None] * v  # the off-diagonal part of K v
+    return (v + dt * acc - (dt * nu * inv)[:, None] * off) / (1.0 + sigma)[:, None]
 
 
 def initial_pressure(tess, density, gravity, method="rs", wall_normal=None):
@@ -645,7 +677,8 @@ class FlowSolver:
         d = s.x.shape[1]
         Kv = np.column_stack([K @ s.v[:, k] for k in range(d)])
         Gp = np.column_stack([G[k] @ p_old for k in range(d)])
-        acc = g[None, :] - (mu / rho) * Kv / ML_safe - self.theta / rho * Gp / ML_safe
+        acc = g[None, :] - self.theta / rho * Gp / ML_safe  # gravity and pressure
+        Kdiag = K.diagonal()
         Kp_old = K @ p_old if self.theta > 0 else 0.0
         Kpress = K
         if self.stabilization > 0:
@@ -656,7 +689,7 @@ class FlowSolver:
         solve_cache = {}  # a halving changes only the right-hand side
         t_setup = t_solve = 0.0
         while True:
-            v_star = s.v + dt * acc
+            v_star = viscous_predictor(s.v, Kv, Kdiag, ML, mu / rho, dt, acc)
             v_star[~active] = 0.0
             v_star = self._apply_walls(v_star, averager)
             rhs = -(rho / dt) * divergence(G, v_star) + self.theta * Kp_old

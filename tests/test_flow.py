@@ -234,3 +234,38 @@ def test_node_removal_merges_close_fluid_pairs_and_drops_fluid_next_to_walls():
     k = np.flatnonzero(s.ids == st.ids[a])[0]
     assert np.allclose(s.x[k], 0.5 * (x[a] + x[b])) and np.allclose(s.v[k], (0.2, 0.0))
     assert st.ids[b] not in s.ids and st.ids[-1] not in s.ids
+
+
+def test_viscous_predictor_is_explicit_for_small_diffusion_numbers_and_bounded_on_slivers():
+    from mfem_py.assembly import Assembler
+    from mfem_py.flow import viscous_predictor
+    rng = np.random.default_rng(9)
+    nu, dt = 1e-6, 5e-4
+
+    def parts(p):
+        A = Assembler(Tessellation(p))
+        K, ML = A.K(), A.M_lumped()
+        v = rng.uniform(-1, 1, (len(p), 2))
+        Kv = np.column_stack([K @ v[:, k] for k in range(2)])
+        return v, Kv, K.diagonal(), ML
+
+    # regular cloud (h = 0.01): sigma ~ 1e-5, the explicit update to O(sigma^2)
+    v, Kv, Kd, ML = parts(jitter(np.mgrid[0:10, 0:10].reshape(2, -1).T * 0.01, 0.01, seed=1))
+    sigma = dt * nu * Kd / ML
+    explicit = v - dt * nu * Kv / ML[:, None]
+    vs = viscous_predictor(v, Kv, Kd, ML, nu, dt, np.zeros_like(v))
+    assert sigma.max() < 1e-3
+    assert np.abs(vs - explicit).max() <= 5 * (sigma.max() ** 2) * np.abs(Kv / Kd[:, None]).max() + \
+        2 * sigma.max() ** 2 * np.abs(v).max()
+    # one sliver of three nearly collinear nodes (area 5e-5 h^2): sigma >> 1; the explicit
+    # term throws the nodes off, the point-implicit one keeps them within the input range
+    v, Kv, Kd, ML = parts(np.array([[0.0, 0.0], [0.01, 0.0], [0.005, 1e-9]]))
+    assert (dt * nu * Kd / ML).min() > 10
+    explicit = v - dt * nu * Kv / ML[:, None]
+    vs = viscous_predictor(v, Kv, Kd, ML, nu, dt, np.zeros_like(v))
+    assert np.abs(explicit).max() > 10 * np.abs(v).max()
+    assert np.abs(vs).max() <= np.abs(v).max() + 1e-12
+    # a uniform velocity is unchanged (rows of K sum to zero)
+    u = np.tile([0.3, -0.2], (3, 1))
+    assert np.allclose(viscous_predictor(u, np.zeros_like(u), Kd, ML, nu, dt, np.zeros_like(u)), u,
+                       atol=1e-12)
