@@ -451,7 +451,9 @@ class FlowSolver:
     def set_initial_pressure(self):
         """Set ``p`` to the rest pressure of the initial configuration."""
         tess = self.tessellate()
-        self.state.p = initial_pressure(tess, self.fluid.density, self._gravity, self.amg,
+        # Ruge–Stüben: PyAMG's smoothed aggregation estimates a spectral radius
+        # from a random vector, which made repeated runs differ from step 1 on.
+        self.state.p = initial_pressure(tess, self.fluid.density, self._gravity, "rs",
                                         self.state.wall_normal)
         self.volume0 = tess.volume
         A = Assembler(tess)

@@ -269,3 +269,17 @@ def test_viscous_predictor_is_explicit_for_small_diffusion_numbers_and_bounded_o
     u = np.tile([0.3, -0.2], (3, 1))
     assert np.allclose(viscous_predictor(u, np.zeros_like(u), Kd, ML, nu, dt, np.zeros_like(u)), u,
                        atol=1e-12)
+
+
+def test_runs_are_bitwise_reproducible():
+    # PyAMG's smoothed aggregation seeds a spectral-radius estimate from the global
+    # random state; nothing in a run may depend on it (the flow is chaotic at node level).
+    from mfem_py.dambreak import run_dam_break
+    np.random.seed(1)
+    a = run_dam_break(None, resolution=12, T_end=0.6)
+    np.random.seed(2)
+    b = run_dam_break(None, resolution=12, T_end=0.6)
+    assert a.summary["steps"] == b.summary["steps"] > 10
+    assert np.array_equal(np.asarray(a.series["Z"]), np.asarray(b.series["Z"]))
+    assert np.array_equal(np.asarray(a.series["kinetic_energy"]),
+                          np.asarray(b.series["kinetic_energy"]))
