@@ -92,8 +92,9 @@ class _VCycle:
         from scipy.sparse.linalg import splu
         levels = ml.levels
         self.A = [sp.csr_matrix(lv.A) for lv in levels]
-        self.P = [lv.P for lv in levels[:-1]]
-        self.R = [lv.R for lv in levels[:-1]]
+        # aggregation builds P and R as BSR matrices; CSR products are cheaper
+        self.P = [sp.csr_matrix(lv.P) for lv in levels[:-1]]
+        self.R = [sp.csr_matrix(lv.R) for lv in levels[:-1]]
         self.lu = splu(sp.csc_matrix(levels[-1].A))
         n = self.A[0].shape[0]
         self.shape = (n, n)
