@@ -21,7 +21,7 @@ from .assembly import (Assembler, PrecomputedBasis, divergence, gradient, load, 
 from .cases import dam_break_state, tank_state
 from .dambreak import DamBreakResult, compare_with_experiment, run_dam_break
 from .flow import (FlowError, FlowSolver, FluidProperties, ParticleState, initial_pressure,
-                   pressure_stabilization)
+                   pressure_stabilization, viscous_predictor)
 from .interpolate import evaluate, locate, probe_matrix
 from .poisson import PoissonResult, solve_poisson
 from .shape import barycentric, laplace_shape, laplace_shape_2d, laplace_shape_3d
@@ -35,7 +35,8 @@ logging.getLogger(__name__).addHandler(logging.NullHandler())
 __all__ = [
     "__version__", "geometry", "sph",
     # tessellation and shape functions
-    "Tessellation", "CoincidentNodesError", "laplace_shape", "laplace_shape_2d", "laplace_shape_3d", "barycentric",
+    "Tessellation", "CoincidentNodesError", "laplace_shape", "laplace_shape_2d",
+    "laplace_shape_3d", "barycentric",
     "evaluate", "locate", "probe_matrix",
     # Galerkin operators and solvers
     "Assembler", "PrecomputedBasis", "stiffness", "mass", "lumped_mass", "gradient",
@@ -43,6 +44,6 @@ __all__ = [
     "PoissonResult", "solve_poisson",
     # free-surface flow
     "FluidProperties", "ParticleState", "FlowSolver", "FlowError", "initial_pressure",
-    "pressure_stabilization", "tank_state", "dam_break_state",
+    "pressure_stabilization", "viscous_predictor", "tank_state", "dam_break_state",
     "run_dam_break", "DamBreakResult", "compare_with_experiment",
 ]
