@@ -122,12 +122,18 @@ def test_requested_dt_above_cfl_is_clamped(caplog):
     assert "exceeds the CFL" in caplog.text
 
 
-def test_coincident_nodes_are_merged_not_raised(caplog):
+def _tank_with_a_node_near(offset):
+    """The test tank plus one fluid node at ``offset`` from its 30th fluid node."""
     state, domain = _tank()
     k = np.flatnonzero(state.fluid)[30]
-    st = ParticleState.from_points(np.vstack([state.x, state.x[k]]),
+    st = ParticleState.from_points(np.vstack([state.x, state.x[k] + offset]),
                                    np.r_[state.is_wall, False],
                                    np.vstack([state.wall_normal, [0.0, 0.0]]))
+    return st, domain
+
+
+def test_coincident_nodes_are_merged_not_raised(caplog):
+    st, domain = _tank_with_a_node_near([0.0, 0.0])
     sol = FlowSolver(st, FluidProperties(), 0.01, domain=domain, wall_top=0.15)
     with caplog.at_level(logging.INFO, logger="mfem_py.flow"):
         rec = sol.step(1e-4)
@@ -138,11 +144,7 @@ def test_coincident_nodes_are_merged_not_raised(caplog):
 def test_near_coincident_nodes_found_by_the_tessellation_are_merged(caplog):
     # 1e-8 h apart: Qhull keeps both (above round-off), the shortest Delaunay
     # edge reveals the pair (below merge_tol * h) and it is merged.
-    state, domain = _tank()
-    k = np.flatnonzero(state.fluid)[30]
-    st = ParticleState.from_points(np.vstack([state.x, state.x[k] + [1e-10, 0.0]]),
-                                   np.r_[state.is_wall, False],
-                                   np.vstack([state.wall_normal, [0.0, 0.0]]))
+    st, domain = _tank_with_a_node_near([1e-10, 0.0])
     tess = Tessellation(st.x, alpha=1.25, h=0.01, is_wall=st.is_wall)
     assert tess.min_edge == pytest.approx(1e-10, rel=1e-3)
     sol = FlowSolver(st, FluidProperties(), 0.01, domain=domain, wall_top=0.15)
