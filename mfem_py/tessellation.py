@@ -189,7 +189,6 @@ class Tessellation:
         self.delta = delta
         self.sliver = sliver
         self._h_in = h
-        self._qhull_options = qhull_options
 
         if validate:
             dup = find_duplicates(p)
@@ -225,7 +224,6 @@ class Tessellation:
         self.neighbors = np.ascontiguousarray(tri.neighbors, dtype=np.int64)
 
         verts = p[self.simplices]
-        # longest edge per simplex (one (S, d) temporary per edge: memory O(S))
         # squared edge lengths per simplex (one (S, d) temporary per edge: memory O(S))
         lmax = np.zeros(len(verts))
         lmin = np.full(len(verts), np.inf)
