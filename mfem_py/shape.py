@@ -397,6 +397,21 @@ def _edges_from_faces(fo, adj):
             fidx[keep].reshape(n, E), adj[keep].reshape(n, E))
 
 
+def _face_circles(Pa, Pb, Pc, size):
+    """Unit normals, circumcentres, squared circumradii of oriented faces ``(a, b, c)``
+    (arrays ``(..., 3)``), and which faces are degenerate (area below 1e-14 size²;
+    their normal and centre are finite but meaningless)."""
+    be, ga = Pb - Pa, Pc - Pa
+    Nf = _cross(be, ga)
+    nn2 = _dot(Nf, Nf)
+    degenerate = nn2 <= (1e-14 * size[:, None] ** 2) ** 2
+    nn2 = np.where(degenerate, 1.0, nn2)
+    Nh = Nf / np.sqrt(nn2)[..., None]
+    O = Pa + (_dot(be, be)[..., None] * _cross(ga, Nf)
+              + _dot(ga, ga)[..., None] * _cross(Nf, be)) / (2.0 * nn2[..., None])
+    return Nh, O, _dot(O - Pa, O - Pa), degenerate
+
+
 def _laplace3d_block(x, nodes, faces):
     n, m, _ = nodes.shape
     F = faces.shape[-2]
@@ -434,15 +449,7 @@ def _laplace3d_block(x, nodes, faces):
         flip = _dot(Pa - g[:, None, :], _cross(Pb - Pa, Pc - Pa)) < 0.0
         ib, ic = np.where(flip, ic, ib), np.where(flip, ib, ic)
     Pb, Pc = take(nodes, ib), take(nodes, ic)
-    be, ga = Pb - Pa, Pc - Pa
-    Nf = _cross(be, ga)
-    nn2 = _dot(Nf, Nf)
-    degenerate = nn2 <= (1e-14 * size[:, None] ** 2) ** 2
-    nn2 = np.where(degenerate, 1.0, nn2)
-    Nh = Nf / np.sqrt(nn2)[..., None]
-    O = Pa + (_dot(be, be)[..., None] * _cross(ga, Nf)          # face circumcentre O_f
-              + _dot(ga, ga)[..., None] * _cross(Nf, be)) / (2.0 * nn2[..., None])
-    R2 = _dot(O - Pa, O - Pa)
+    Nh, O, R2, degenerate = _face_circles(Pa, Pb, Pc, size)
     if shared:
         fo = np.stack([ia, ib, ic], axis=-1)[None]             # (1, F, 3) oriented faces
         adj = _face_adjacency(fo, m)
@@ -800,15 +807,7 @@ def _geometry3d(nodes, faces):
     flip = _dot(Pa, _cross(Pb - Pa, Pc - Pa)) < 0.0
     ib, ic = np.where(flip, ic, ib), np.where(flip, ib, ic)
     Pb, Pc = take(nl, ib), take(nl, ic)
-    be, ga = Pb - Pa, Pc - Pa
-    Nf = _cross(be, ga)
-    nn2 = _dot(Nf, Nf)
-    degenerate = nn2 <= (1e-14 * size[:, None] ** 2) ** 2
-    nn2 = np.where(degenerate, 1.0, nn2)
-    Nh = Nf / np.sqrt(nn2)[..., None]
-    O = Pa + (_dot(be, be)[..., None] * _cross(ga, Nf)
-              + _dot(ga, ga)[..., None] * _cross(Nf, be)) / (2.0 * nn2[..., None])
-    R2 = _dot(O - Pa, O - Pa)
+    Nh, O, R2, degenerate = _face_circles(Pa, Pb, Pc, size)
     fo = np.stack([ia, ib, ic], axis=-1)                       # (ne, F, 3) outward
     adj = _face_adjacency(fo, m)
     if np.any(adj < 0):
