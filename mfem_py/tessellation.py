@@ -160,7 +160,7 @@ class Tessellation:
 
     def __init__(self, points, alpha=None, h=None, is_wall=None, delta=1e-9,
                  sliver=0.01, qhull_options=None, incremental=False, validate=True,
-                 _delaunay=None):
+                 _delaunay=None, _insert_time=0.0):
         p = as_points(points)
         n, d = p.shape
         self.points = p
@@ -204,7 +204,7 @@ class Tessellation:
         t0 = time.perf_counter()
         if _delaunay is not None:
             tri = _delaunay  # from add_points: Qhull's incremental insertion, already done
-            t0 -= getattr(tri, "_mfem_insert_time", 0.0)
+            t0 -= _insert_time
         else:
             try:
                 tri = Delaunay(p, qhull_options=qhull_options, incremental=incremental)
@@ -217,7 +217,7 @@ class Tessellation:
             raise CoincidentNodesError(
                 f"{len(lost)} node(s) coincide with others within round-off and were left out "
                 f"by Qhull (first {lost[:5].tolist()}); merge them before tessellating")
-        tri._mfem_incremental = incremental or _delaunay is not None
+        self._incremental = incremental or _delaunay is not None
         self.delaunay = tri
         t1 = time.perf_counter()
         self.simplices = np.ascontiguousarray(tri.simplices, dtype=np.int64)
@@ -284,7 +284,7 @@ class Tessellation:
             Wall flags of the new nodes (default: fluid).
         """
         tri = self.delaunay
-        if tri is None or not getattr(tri, "_mfem_incremental", False):
+        if tri is None or not self._incremental:
             raise ValueError("add_points needs a tessellation built with incremental=True "
                              "(and not already extended)")
         if np.ndim(self._h_in) != 0:
@@ -301,11 +301,11 @@ class Tessellation:
         except QhullError as err:
             first = str(err).strip().splitlines()[0] if str(err).strip() else "Qhull error"
             raise ValueError(f"incremental Delaunay insertion failed: {first}") from None
-        tri._mfem_insert_time = time.perf_counter() - t0
+        dt = time.perf_counter() - t0
         self.delaunay = None
         return Tessellation(np.vstack([self.points, q]), alpha=self.alpha, h=self._h_in,
                             is_wall=np.r_[self.is_wall, w], delta=self.delta,
-                            sliver=self.sliver, validate=False, _delaunay=tri)
+                            sliver=self.sliver, validate=False, _delaunay=tri, _insert_time=dt)
 
     # ------------------------------------------------------------------ EDT
     def _merge(self):
