@@ -198,7 +198,8 @@ def solve_dirichlet(A, b, dirichlet=None, values=0.0, x0=None, method="rs", rtol
     I = np.flatnonzero(~fixed)
     if I.size == 0:
         return x, SolveInfo(0, 0.0, True, 0, 0.0, 0.0, method)
-    key = (id(A_in), method, fixed.tobytes())
+    key = (id(A_in), id(amg_matrix), method, repr(sorted((amg_options or {}).items())),
+           fixed.tobytes())
     if cache is not None and cache.get("key") == key:
         AII, AIF, ml = cache["AII"], cache["AIF"], cache["ml"]
         t0 = t1 = time.perf_counter()
@@ -209,7 +210,8 @@ def solve_dirichlet(A, b, dirichlet=None, values=0.0, x0=None, method="rs", rtol
         P = AII if amg_matrix is None else sp.csr_matrix(amg_matrix)[I][:, I]
         ml = _preconditioner(amg_solver(P, method, amg_options), amg_options)
         if cache is not None:
-            cache.update(key=key, AII=AII, AIF=AIF, ml=ml, A=A_in)  # A_in alive: id stays valid
+            # keep A_in and amg_matrix alive so that their ids stay valid keys
+            cache.update(key=key, AII=AII, AIF=AIF, ml=ml, A=A_in, P=amg_matrix)
         t1 = time.perf_counter()
     rhs = b[I] - AIF @ x[fixed]
     count = [0]

@@ -105,6 +105,12 @@ def test_cache_reuses_the_hierarchy_for_a_new_rhs(system):
     # another Dirichlet set is not served from the cache
     x3, i3 = solve_dirichlet(K, b, D[:-3], rtol=1e-12, cache=cache)
     assert i3.setup_time > 0.0
+    # nor is another hierarchy matrix or other AMG options
+    _, i4 = solve_dirichlet(K, b, D[:-3], rtol=1e-12, cache=cache, amg_matrix=2.0 * K)
+    assert i4.setup_time > 0.0
+    _, i5 = solve_dirichlet(K, b, D[:-3], rtol=1e-12, cache=cache, amg_matrix=cache["P"],
+                            amg_options={"max_coarse": 50})
+    assert i5.setup_time > 0.0
 
 
 @pytest.mark.parametrize("method", ["rs", "sa"])
