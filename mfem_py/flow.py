@@ -51,7 +51,7 @@ from scipy.spatial import cKDTree
 from ._checks import as_points, check_positive
 from .assembly import Assembler, divergence
 from .solvers import solve_dirichlet
-from .tessellation import Tessellation, _edge_det
+from .tessellation import Tessellation, _edge_det, delaunay_backend
 
 logger = logging.getLogger(__name__)
 
@@ -318,8 +318,10 @@ class FlowSolver:
         0.220 to 0.209, for 17 % more CPU time (0.7 with removal at 0.3 h
         moved the front 0.46 ahead of the experiment, so removal is off).
     insert_every : int
-        Check for node insertion every this many steps (each insertion costs
-        a second tessellation of that step).
+        Check for node insertion every this many steps. The elements are
+        chosen on the step's tessellation and the nodes join at the end of
+        the step (state interpolated from its result), so the next step's
+        tessellation includes them.
     remove_gamma : float, optional
         Node management: merge fluid nodes closer than ``remove_gamma * h``
         (state averaged) and remove fluid nodes that close to a wall node.
@@ -329,6 +331,10 @@ class FlowSolver:
     inversion_tol : float
         An element counts as inverted when its signed determinant falls
         below ``-inversion_tol * h**dim``.
+    delaunay : {"auto", "qhull", "triangle"}
+        Delaunay backend of the tessellations (see
+        :data:`mfem_py.tessellation.DELAUNAY_BACKENDS`; ``"auto"``: Triangle
+        in 2-D when installed, else Qhull).
     amg : {"sa", "rs"}, optional
         AMG of the pressure solve (default: two-level unsmoothed aggregation
         in 2-D, Ruge–Stüben in 3-D; see :data:`FLOW_AMG_OPTIONS`).
@@ -357,6 +363,7 @@ class FlowSolver:
     remove_gamma: float = None
     max_halvings: int = 6
     inversion_tol: float = 0.01
+    delaunay: str = "auto"
     amg: str = None
     amg_options: dict = None
     rtol: float = 1e-8
@@ -394,6 +401,7 @@ class FlowSolver:
         nrm = np.linalg.norm(s.wall_normal, axis=1)
         with np.errstate(invalid="ignore", divide="ignore"):
             s.wall_normal = np.where(nrm[:, None] > 0, s.wall_normal / nrm[:, None], 0.0)
+        delaunay_backend(d, self.delaunay)  # a clear error for a bad name now, not at step 1
         self._gravity = np.asarray(self.fluid.gravity, float)
         self._orders = _FLOW_ORDERS[d]
         if self.amg is None:
@@ -413,13 +421,13 @@ class FlowSolver:
         lo, hi = self.domain
         return np.any((x < lo) | (x > hi), axis=1)
 
-    def tessellate(self, incremental=False, validate=True):
+    def tessellate(self, validate=True):
         """Tessellation of the current nodes (alpha-shape with walls)."""
         s = self.state
         return Tessellation(s.x, alpha=self.alpha, h=self.h, is_wall=s.is_wall,
-                            incremental=incremental, validate=validate)
+                            validate=validate, delaunay=self.delaunay)
 
-    def _tessellate_merged(self, incremental):
+    def _tessellate_merged(self):
         """Tessellate; if two nodes are closer than ``merge_tol * h``, merge them and
         tessellate again. Returns ``(tess, n_merged)``.
 
@@ -429,13 +437,13 @@ class FlowSolver:
         """
         tol = self.merge_tol * self.h
         try:
-            tess = self.tessellate(incremental, validate=False)
+            tess = self.tessellate(validate=False)
             if tess.min_edge >= tol:
                 return tess, 0
         except ValueError:  # coincident within round-off: Qhull left nodes out
             pass
         merged = self._merge_coincident()
-        return self.tessellate(incremental, validate=False), merged
+        return self.tessellate(validate=False), merged
 
     def _add_tess_timings(self, tess):
         for k, v in tess.timings.items():
@@ -534,11 +542,16 @@ class FlowSolver:
             logger.debug("step %d: node management removed %d node(s)", self.step_count + 1, n)
         return n
 
-    def _insert_nodes(self, tess):
-        """Node management: a fluid node at the centroid of every kept element whose
-        measure per sub-simplex exceeds ``insert_omega * h**dim``; velocity and
-        pressure interpolated there with the element's shape functions (the
-        nodal mean on a simplex). Returns the number inserted."""
+    def _insertion_sites(self, tess):
+        """Node management: the kept elements to split this step.
+
+        Every kept fluid element whose measure per sub-simplex exceeds
+        ``insert_omega * h**dim`` gets a node at its centroid. Returns
+        ``(xc, groups)`` with the centroids ``(M, dim)`` and, per element
+        size, ``(rows, enodes, N)``: the rows of ``xc``, the element nodes
+        and their shape-function values at the centroid (the nodal mean on
+        a simplex); ``None`` when nothing is to be inserted.
+        """
         from .shape import laplace_shape_2d, laplace_shape_3d
 
         s = self.state
@@ -550,9 +563,9 @@ class FlowSolver:
         big = np.flatnonzero(tess.kept & has_fluid &
                              (tess.element_measure / nsub > self.insert_omega * self.h ** d))
         if big.size == 0:
-            return 0
-        xs, vs, ps = [], [], []
+            return None
         sizes = tess.element_size[big]
+        groups, start = [], 0
         for m in np.unique(sizes):  # a few element sizes
             e = big[sizes == m]
             enodes = tess.element_node_index[tess.element_ptr[e][:, None] + np.arange(m)]
@@ -563,22 +576,27 @@ class FlowSolver:
                 N, _ = laplace_shape_2d(xc, tess.points[enodes], owner=np.arange(len(e)))
             else:
                 facets, fowner = tess.element_surface
-                start = np.searchsorted(fowner, e)
-                faces = facets[start[:, None] + np.arange(2 * m - 4)]
+                first = np.searchsorted(fowner, e)
+                faces = facets[first[:, None] + np.arange(2 * m - 4)]
                 N, _ = laplace_shape_3d(xc, tess.points[enodes], faces, owner=np.arange(len(e)))
-            xs.append(xc)
-            vs.append(np.einsum("em,emd->ed", N, s.v[enodes]))
-            ps.append(np.einsum("em,em->e", N, s.p[enodes]))
-        xc, vc, pc = np.vstack(xs), np.vstack(vs), np.concatenate(ps)
-        n = len(xc)
-        new_ids = s.ids.max() + 1 + np.arange(n)
-        self.state = ParticleState(np.r_[s.ids, new_ids], np.vstack([s.x, xc]),
-                                   np.vstack([s.v, vc]), np.r_[s.p, pc],
-                                   np.r_[s.is_wall, np.zeros(n, bool)],
-                                   np.vstack([s.wall_normal, np.zeros((n, d))]))
-        self.node_insertions += n
-        logger.debug("step %d: node management inserted %d node(s)", self.step_count + 1, n)
-        return n
+            groups.append((np.arange(start, start + len(e)), enodes, N))
+            start += len(e)
+        xc = tess.element_centroid[np.concatenate([big[sizes == m] for m in np.unique(sizes)])]
+        return xc, groups
+
+    @staticmethod
+    def _inserted_state(sites, v, p, dt):
+        """Positions, velocities and pressures of the nodes inserted at ``sites``
+        at the end of a step: ``v``, ``p`` interpolated with the element's
+        shape functions at the centroid, which then moves with that velocity
+        (for a simplex, exactly to the centroid of the moved nodes)."""
+        xc, groups = sites
+        vc = np.empty_like(xc)
+        pc = np.empty(len(xc))
+        for rows, enodes, N in groups:
+            vc[rows] = np.einsum("em,emd->ed", N, v[enodes])
+            pc[rows] = np.einsum("em,em->e", N, p[enodes])
+        return xc + dt * vc, vc, pc
 
     def _apply_walls(self, v, averager):
         """Wall velocities: zero (no-slip) or the tangential mean of fluid neighbours (slip)."""
@@ -650,19 +668,14 @@ class FlowSolver:
         if self.remove_gamma:
             self._remove_close()
         insert = bool(self.insert_omega) and self.step_count % self.insert_every == 0
-        tess, merged = self._tessellate_merged(insert)
+        tess, merged = self._tessellate_merged()
         s = self.state
         self._add_tess_timings(tess)
+        sites = None
         if insert:
             tn = time.perf_counter()
-            inserted = self._insert_nodes(tess)
-            staged = 0.0
-            if inserted:
-                # Qhull inserts the new nodes into the existing triangulation
-                tess = tess.add_points(self.state.x[-inserted:])
-                staged = self._add_tess_timings(tess)
-            self.timings["node_management"] += time.perf_counter() - tn - staged
-        s = self.state
+            sites = self._insertion_sites(tess)
+            self.timings["node_management"] += time.perf_counter() - tn
         t1 = time.perf_counter()
         A = Assembler(tess, orders=self._orders, simplex_orders=_FLOW_SIMPLEX_ORDERS)
         K, ML, G = A.flow_operators()
@@ -724,15 +737,31 @@ class FlowSolver:
         s.v = v_new
         s.p = np.where(active, p_new, 0.0)
         s.x = s.x + disp
+        if sites is not None:
+            # The new nodes join at the end of the step (one tessellation per
+            # step: inserting them before the solve cost a second one on half
+            # the steps), with the state interpolated from this step's result.
+            xn, vn, pn = self._inserted_state(sites, v_new, s.p, dt)
+            k = len(xn)
+            s = self.state = ParticleState(
+                np.r_[s.ids, s.ids.max() + 1 + np.arange(k)], np.vstack([s.x, xn]),
+                np.vstack([s.v, vn]), np.r_[s.p, pn], np.r_[s.is_wall, np.zeros(k, bool)],
+                np.vstack([s.wall_normal, np.zeros((k, d))]))
+            fluid_now = np.r_[fluid, np.ones(k, bool)]
+            disp_now = np.vstack([disp, dt * vn])
+            self.node_insertions += k
+            logger.debug("step %d: node management inserted %d node(s)", self.step_count + 1, k)
+        else:
+            fluid_now, disp_now = fluid, disp
         removed = corrected = 0
         if self.domain is not None:
-            out = self._outside(s.x) & fluid
+            out = self._outside(s.x) & fluid_now
             back = out & (s.x[:, -1] <= self.wall_top)
             if back.any():
                 # Undo the normal part of the step: the node slides along the wall.
                 corrected = int(back.sum())
                 lo, hi = self.domain
-                xb, x0b, vb = s.x[back], s.x[back] - disp[back], s.v[back]
+                xb, x0b, vb = s.x[back], s.x[back] - disp_now[back], s.v[back]
                 crossed = (xb < lo) | (xb > hi)
                 xb[crossed] = x0b[crossed]
                 vb[crossed] = 0.0

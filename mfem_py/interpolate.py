@@ -13,11 +13,11 @@ __all__ = ["locate", "probe_matrix", "evaluate"]
 def locate(tess, x):
     """EDT element containing each point (``-1`` outside the convex hull).
 
-    Uses ``Delaunay.find_simplex``; points on a flat simplex are attributed to
-    that simplex's group, like every other point of it.
+    Uses :meth:`Tessellation.find_simplex`; points on a flat simplex are
+    attributed to that simplex's group, like every other point of it.
     """
     x = as_points(x, "x", dims=(tess.dim,))
-    s = tess.delaunay.find_simplex(x)
+    s = tess.find_simplex(x)
     return np.where(s >= 0, tess.simplex_element[np.maximum(s, 0)], -1)
 
 

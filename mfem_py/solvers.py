@@ -17,13 +17,12 @@ from dataclasses import dataclass
 import numpy as np
 import pyamg
 import scipy.sparse as sp
-from scipy.sparse.linalg import cg
 
 from ._checks import check_indices
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["SolveInfo", "amg_solver", "solve_dirichlet"]
+__all__ = ["SolveInfo", "amg_solver", "pcg", "solve_dirichlet"]
 
 
 @dataclass
@@ -118,18 +117,64 @@ class _VCycle:
     def __call__(self, b):
         return self._cycle(0, np.ascontiguousarray(b, dtype=float).ravel())
 
-    def as_operator(self):
-        from scipy.sparse.linalg import LinearOperator
-        return LinearOperator(self.shape, matvec=self, dtype=float)
-
 
 def _preconditioner(ml, options):
-    """Lean V-cycle when the hierarchy uses the default smoothers and ``splu``."""
+    """``r -> M r``: the lean V-cycle when the hierarchy uses the default smoothers
+    and ``splu``, else PyAMG's own."""
     o = options or {}
     if ("presmoother" in o or "postsmoother" in o or o.get("coarse_solver") != "splu"
             or len(ml.levels) < 2):
-        return ml.aspreconditioner()
-    return _VCycle(ml).as_operator()
+        return ml.aspreconditioner().matvec
+    return _VCycle(ml)
+
+
+def pcg(A, b, x0=None, M=None, rtol=1e-10, maxiter=1000):
+    """Preconditioned conjugate gradients on an SPD CSR matrix.
+
+    The algorithm and stopping test of ``scipy.sparse.linalg.cg``
+    (``|r| < rtol |b|``, checked before each iteration) without its
+    per-iteration overhead (operator wrapping, callbacks): on the flow's
+    2,700-unknown pressure systems (~30 iterations) that overhead was a
+    third of the solve.
+
+    Parameters
+    ----------
+    A : scipy.sparse.csr_matrix, shape (n, n)
+    b : ndarray, shape (n,)
+    x0 : ndarray, shape (n,), optional
+        Initial guess (copied).
+    M : callable, optional
+        Preconditioner ``r -> M r`` (identity when ``None``).
+    rtol : float
+    maxiter : int
+
+    Returns
+    -------
+    x : ndarray, shape (n,)
+    iterations : int
+    converged : bool
+    """
+    x = np.zeros_like(b) if x0 is None else np.array(x0, dtype=float)
+    tol = rtol * np.sqrt(b @ b)
+    r = b - A @ x if x0 is not None else b.copy()
+    p = None
+    rho_prev = 0.0
+    for it in range(maxiter):
+        if np.sqrt(r @ r) < tol:
+            return x, it, True
+        z = r if M is None else M(r)
+        rho = r @ z
+        if p is None:
+            p = z.copy()
+        else:
+            p *= rho / rho_prev
+            p += z
+        q = A @ p
+        alpha = rho / (p @ q)
+        x += alpha * p
+        r -= alpha * q
+        rho_prev = rho
+    return x, maxiter, bool(np.sqrt(r @ r) < tol)
 
 
 def solve_dirichlet(A, b, dirichlet=None, values=0.0, x0=None, method="rs", rtol=1e-10,
@@ -214,23 +259,18 @@ def solve_dirichlet(A, b, dirichlet=None, values=0.0, x0=None, method="rs", rtol
             cache.update(key=key, AII=AII, AIF=AIF, ml=ml, A=A_in, P=amg_matrix)
         t1 = time.perf_counter()
     rhs = b[I] - AIF @ x[fixed]
-    count = [0]
-
-    def cb(_):
-        count[0] += 1
-
     guess = None if x0 is None else np.asarray(x0, dtype=float)[I]
     bnorm = np.linalg.norm(rhs)
     if bnorm == 0.0:
         x[I] = 0.0
         return x, SolveInfo(0, 0.0, True, I.size, t1 - t0, 0.0, method)
-    xI, flag = cg(AII, rhs, x0=guess, rtol=rtol, maxiter=maxiter, M=ml, callback=cb)
+    xI, its, converged = pcg(AII, rhs, x0=guess, M=ml, rtol=rtol, maxiter=maxiter)
     t2 = time.perf_counter()
     res = float(np.linalg.norm(rhs - AII @ xI) / bnorm)
-    info = SolveInfo(count[0], res, flag == 0, I.size, t1 - t0, t2 - t1, method)
-    if flag != 0:
-        logger.warning("CG did not converge: %d iterations, relative residual %.2e", count[0], res)
+    info = SolveInfo(its, res, converged, I.size, t1 - t0, t2 - t1, method)
+    if not converged:
+        logger.warning("CG did not converge: %d iterations, relative residual %.2e", its, res)
     else:
-        logger.debug("CG: %d iterations, residual %.2e", count[0], res)
+        logger.debug("CG: %d iterations, residual %.2e", its, res)
     x[I] = xI
     return x, info

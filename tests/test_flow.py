@@ -285,3 +285,52 @@ def test_runs_are_bitwise_reproducible():
     assert np.array_equal(np.asarray(a.series["Z"]), np.asarray(b.series["Z"]))
     assert np.array_equal(np.asarray(a.series["kinetic_energy"]),
                           np.asarray(b.series["kinetic_energy"]))
+
+
+def _holed_tank():
+    """A tank at rest with three interior fluid nodes taken out: a big element."""
+    state, domain = _tank()
+    fl = np.flatnonzero(state.fluid & (np.abs(state.x[:, 0] - 0.1) < 0.011)
+                        & (np.abs(state.x[:, 1] - 0.05) < 0.001))
+    assert len(fl) == 3
+    return state.subset(np.setdiff1d(np.arange(len(state.ids)), fl)), domain
+
+
+def test_node_insertion_sites_interpolate_linear_fields_exactly():
+    # Laplace shape functions reproduce linear fields: the inserted node's state
+    # is the field at the element centroid, moved with that velocity.
+    state, domain = _holed_tank()
+    sol = FlowSolver(state, FluidProperties(), 0.01, domain=domain, wall_top=0.15)
+    tess = sol.tessellate()
+    sites = sol._insertion_sites(tess)
+    assert sites is not None
+    xc, groups = sites
+    assert np.all(np.abs(xc[:, 1] - 0.05) <= 0.01) and np.all(np.abs(xc[:, 0] - 0.1) <= 0.02)
+    A = np.array([[0.3, -0.2], [0.5, 0.1]])
+    v = state.x @ A.T + (1.0, -2.0)
+    p = 7.0 + 3.0 * state.x[:, 0] - 4.0 * state.x[:, 1]
+    dt = 1e-3
+    xn, vn, pn = sol._inserted_state(sites, v, p, dt)
+    v_exact = xc @ A.T + (1.0, -2.0)
+    assert np.allclose(vn, v_exact, atol=1e-12)
+    assert np.allclose(pn, 7.0 + 3.0 * xc[:, 0] - 4.0 * xc[:, 1], atol=1e-12)
+    assert np.allclose(xn, xc + dt * v_exact, atol=1e-15)
+
+
+def test_node_insertion_joins_at_the_end_of_the_step_and_fills_the_hole():
+    state, domain = _holed_tank()
+    n0 = len(state.ids)
+    sol = FlowSolver(state, FluidProperties(), 0.01, domain=domain, wall_top=0.15)
+    sol.set_initial_pressure()
+    rec = sol.step()
+    k = sol.node_insertions
+    assert k >= 1 and len(sol.state.ids) == n0 + k and rec.n_nodes == n0 + k
+    assert len(np.unique(sol.state.ids)) == len(sol.state.ids)
+    new = sol.state.ids > state.ids.max()
+    assert new.sum() == k and not sol.state.is_wall[new].any()
+    # the next step tessellates the new nodes; the hole (three nodes taken out)
+    # is refilled within a few steps, never over-filled, and insertion stops
+    for _ in range(4):
+        sol.step()
+    assert 1 <= sol.node_insertions <= 3
+    assert sol._insertion_sites(sol.tessellate()) is None

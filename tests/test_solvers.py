@@ -140,3 +140,27 @@ def test_flow_amg_options_solve_matches_direct(system):
             x, info = solve_dirichlet(A, b, D, 0.0, rtol=1e-12, method=method, amg_options=opts,
                                       amg_matrix=amg_matrix)
             assert info.converged and np.abs(x - ref).max() <= 1e-9 * np.abs(ref).max()
+
+
+def test_pcg_is_scipys_cg():
+    """Same algorithm and stopping test as scipy's cg: same iterations, same answer."""
+    import pyamg
+    from scipy.sparse.linalg import cg
+    from mfem_py.solvers import _VCycle, amg_solver, pcg
+    rng = np.random.default_rng(4)
+    A = pyamg.gallery.poisson((50, 50), format="csr")
+    b = rng.random(A.shape[0])
+    x0 = rng.random(A.shape[0])
+    M = _VCycle(amg_solver(A, "sa", {"smooth": None, "max_levels": 2, "coarse_solver": "splu"}))
+    count = [0]
+    ref, flag = cg(A, b, x0=x0, rtol=1e-9, M=sp.linalg.LinearOperator(A.shape, matvec=M),
+                   callback=lambda _: count.__setitem__(0, count[0] + 1))
+    x0_copy = x0.copy()
+    x, its, ok = pcg(A, b, x0=x0, M=M, rtol=1e-9)
+    assert flag == 0 and ok and its == count[0] > 5
+    assert np.array_equal(x0, x0_copy)  # the guess is not overwritten
+    assert np.linalg.norm(b - A @ x) < 1e-9 * np.linalg.norm(b)
+    assert np.abs(x - ref).max() <= 1e-12 * np.abs(ref).max()
+    # unpreconditioned, and a budget too small to converge
+    x, its, ok = pcg(A, b, rtol=1e-9, maxiter=3)
+    assert its == 3 and not ok

@@ -206,14 +206,20 @@ def test_min_edge_is_the_smallest_node_distance():
         assert Tessellation(p).min_edge == pytest.approx(pdist(p).min(), rel=1e-12)
 
 
-def test_incremental_insertion_equals_a_new_tessellation():
+@pytest.mark.parametrize("backend", ["qhull", "triangle"])
+def test_incremental_insertion_equals_a_new_tessellation(backend):
+    if backend == "triangle":
+        pytest.importorskip("triangle")
     rng = np.random.default_rng(11)
     p = rng.random((400, 2))
     q = rng.random((5, 2)) * 0.8 + 0.1
     w = np.zeros(400, bool)
     w[:20] = True
-    full = Tessellation(np.vstack([p, q]), alpha=1.5, h=0.05, is_wall=np.r_[w, [False] * 5])
-    inc = Tessellation(p, alpha=1.5, h=0.05, is_wall=w, incremental=True).add_points(q)
+    full = Tessellation(np.vstack([p, q]), alpha=1.5, h=0.05, is_wall=np.r_[w, [False] * 5],
+                        delaunay="qhull")
+    inc = Tessellation(p, alpha=1.5, h=0.05, is_wall=w, incremental=True,
+                       delaunay=backend).add_points(q)
+    assert inc.backend == backend
     key = lambda t: sorted(map(tuple, np.sort(t.simplices, axis=1).tolist()))
     assert key(inc) == key(full)
     assert np.array_equal(inc.kept[np.argsort(inc.element_centroid[:, 0])],
@@ -222,3 +228,84 @@ def test_incremental_insertion_equals_a_new_tessellation():
     assert np.array_equal(inc.free_surface, full.free_surface)
     with pytest.raises(ValueError, match="incremental"):
         Tessellation(p).add_points(q)
+
+
+def _element_sets(t):
+    return sorted(tuple(t.element_node_index[a:b]) for a, b in
+                  zip(t.element_ptr[:-1], t.element_ptr[1:]))
+
+
+def _kept_sets(t):
+    return sorted(tuple(t.element_node_index[t.element_ptr[e]:t.element_ptr[e + 1]])
+                  for e in np.flatnonzero(t.kept))
+
+
+@pytest.mark.parametrize("jit", [0.0, 0.2])
+def test_triangle_and_qhull_give_the_same_edt(jit):
+    """The EDT merges cospherical groups, so it does not depend on how the backend
+    triangulated them: same elements, same alpha-shape, same free surface."""
+    pytest.importorskip("triangle")
+    h = 0.05
+    p = lattice([0, 0], [1, 0.6], h)
+    wall = (p[:, 1] < 1e-12) | (p[:, 0] < 1e-12) | (p[:, 0] > 1 - 1e-12)
+    if jit:
+        p = jitter(p, h, jit, fixed=wall, seed=5)
+    kw = dict(alpha=1.25, h=h, is_wall=wall)
+    tq = Tessellation(p, delaunay="qhull", **kw)
+    tt = Tessellation(p, delaunay="triangle", **kw)
+    assert tq.backend == "qhull" and tt.backend == "triangle" and tt.delaunay is None
+    assert _element_sets(tt) == _element_sets(tq)
+    assert _kept_sets(tt) == _kept_sets(tq)
+    assert np.array_equal(tt.free_surface, tq.free_surface)
+    assert tt.volume == pytest.approx(tq.volume, rel=1e-13)
+    assert tt.min_edge == pytest.approx(tq.min_edge, rel=1e-14)
+    if not jit:
+        assert tt.n_elements == 20 * 12 and np.all(tt.element_size == 4)
+
+
+def test_triangle_backend_locates_points_like_qhull():
+    pytest.importorskip("triangle")
+    from mfem_py import locate
+    rng = np.random.default_rng(8)
+    p = rng.random((500, 2))
+    x = rng.uniform(-0.1, 1.1, (300, 2))
+    tq, tt = Tessellation(p, delaunay="qhull"), Tessellation(p, delaunay="triangle")
+    eq, et = locate(tq, x), locate(tt, x)
+    assert np.array_equal(eq < 0, et < 0) and (eq < 0).any()
+    # same element (general position: elements are the triangles) by node set
+    inside = eq >= 0
+    sq = np.sort(tq.simplices[tq.find_simplex(x[inside])], axis=1)
+    st = np.sort(tt.simplices[tt.find_simplex(x[inside])], axis=1)
+    assert np.array_equal(sq, st)
+
+
+def test_triangle_backend_reports_coincident_and_collinear_nodes():
+    pytest.importorskip("triangle")
+    p = lattice([0, 0], [1, 1], 0.25)
+    for q in (np.vstack([p, p[12]]), np.vstack([p, p[12] + 1e-15])):
+        with pytest.raises(CoincidentNodesError, match="coincide"):
+            Tessellation(q, validate=False, delaunay="triangle")
+    line = np.c_[np.linspace(0, 1, 7), np.linspace(0, 2, 7)]
+    with pytest.raises(ValueError, match="collinear"):
+        Tessellation(line, validate=False, delaunay="triangle")
+
+
+def test_delaunay_backend_choice():
+    from mfem_py.tessellation import delaunay_backend
+    p = lattice([0, 0], [1, 1], 0.25)
+    with pytest.raises(ValueError, match="backend must be one of"):
+        Tessellation(p, delaunay="cgal")
+    with pytest.raises(ValueError, match="2-D only"):
+        delaunay_backend(3, "triangle")
+    assert delaunay_backend(3) == "qhull"
+    assert Tessellation(p, qhull_options="Qbb Qc Qz Q12 Qt").backend == "qhull"
+    try:
+        import triangle  # noqa: F401
+    except ImportError:
+        assert delaunay_backend(2) == "qhull"
+        with pytest.raises(ValueError, match="pip install"):
+            delaunay_backend(2, "triangle")
+    else:
+        assert delaunay_backend(2) == "triangle"
+        with pytest.raises(ValueError, match="qhull_options"):
+            Tessellation(p, delaunay="triangle", qhull_options="Qt")
