@@ -233,6 +233,8 @@ def run_dam_break(out=None, resolution=20, t_end=None, T_end=3.0, column_width=0
             next_out[0] += 1
 
     def write_frame(sol, k):
+        if vtu is None and (out is None or not write_images):
+            return
         s = sol.state
         tess = getattr(sol, "last_tessellation", None)
         if tess is None or len(tess.points) != len(s.x):

@@ -85,6 +85,11 @@ FLOW_AMG_OPTIONS = {
     "sa": {"smooth": None, "max_levels": 2, "coarse_solver": "splu"},
     "rs": {"max_coarse": 500, "coarse_solver": "splu"},
 }
+#: Gauss–Seidel sweeps of the V-cycle per method (``solve_dirichlet``'s
+#: ``smoothing``): "split" (forward before, backward after) was 12-25 %
+#: faster per solve than PyAMG's symmetric pairs on 2-D pressure systems
+#: with two-level aggregation; RS (3-D) keeps PyAMG's default, unmeasured.
+FLOW_SMOOTHING = {"sa": "split", "rs": "symmetric"}
 
 
 class FlowError(RuntimeError):
@@ -342,7 +347,13 @@ class FlowSolver:
         PyAMG options of the pressure solve (default
         ``FLOW_AMG_OPTIONS[amg]``).
     rtol : float
-        CG tolerance of the pressure solve.
+        CG tolerance of the pressure solve (relative to the right-hand side,
+        which the incremental scheme's ``K pⁿ`` dominates). Default 1e-6:
+        against 1e-8 it took 24 instead of 32 CG iterations per step at
+        h = a/40 and left the dam break's front (max lead, trail, RMS),
+        residual height and volume change unchanged to three decimals at
+        a/10 and a/20; at a/40 the lead moved by 0.009, the size of the
+        node-level chaos (the same as other round-off-level changes).
     """
 
     state: ParticleState
@@ -366,7 +377,7 @@ class FlowSolver:
     delaunay: str = "auto"
     amg: str = None
     amg_options: dict = None
-    rtol: float = 1e-8
+    rtol: float = 1e-6
     t: float = 0.0
     step_count: int = 0
     history: list = field(default_factory=list)
@@ -710,7 +721,8 @@ class FlowSolver:
             rhs = -(rho / dt) * divergence(G, v_star) + self.theta * Kp_old
             p_new, info = solve_dirichlet(Kpress, rhs, p_zero, 0.0, x0=p_old,
                                           method=self.amg, rtol=self.rtol, cache=solve_cache,
-                                          amg_options=self._amg_options, amg_matrix=K)
+                                          amg_options=self._amg_options, amg_matrix=K,
+                                          smoothing=FLOW_SMOOTHING[self.amg])
             t_setup += info.setup_time
             t_solve += info.solve_time
             dp = p_new - self.theta * p_old

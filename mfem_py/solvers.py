@@ -85,9 +85,19 @@ class _VCycle:
     2,700-unknown pressure systems was half of the 0.6 ms per application.
     The coarse matrix is factorised here, once (PyAMG's ``splu`` does it at
     the first application).
+
+    ``smoothing="split"`` does one forward Gauss–Seidel sweep before and one
+    backward sweep after the coarse correction instead of a symmetric pair
+    each time: still a symmetric preconditioner, at half the smoothing work
+    (measured on four 2,600-3,000-unknown pressure systems of the dam break
+    with two-level aggregation: 21-29 instead of 19-27 CG iterations, but
+    12-25 % less time per solve).
     """
 
-    def __init__(self, ml):
+    def __init__(self, ml, smoothing="symmetric"):
+        if smoothing not in ("symmetric", "split"):
+            raise ValueError(f"smoothing must be 'symmetric' or 'split', got {smoothing!r}")
+        self.split = smoothing == "split"
         from scipy.sparse.linalg import splu
         levels = ml.levels
         self.A = [sp.csr_matrix(lv.A) for lv in levels]
@@ -98,34 +108,35 @@ class _VCycle:
         n = self.A[0].shape[0]
         self.shape = (n, n)
 
-    @staticmethod
-    def _smooth(A, x, b):
+    def _smooth(self, A, x, b, post):
         n = len(x)
-        pyamg.amg_core.gauss_seidel(A.indptr, A.indices, A.data, x, b, 0, n, 1)
-        pyamg.amg_core.gauss_seidel(A.indptr, A.indices, A.data, x, b, n - 1, -1, -1)
+        if not (self.split and post):
+            pyamg.amg_core.gauss_seidel(A.indptr, A.indices, A.data, x, b, 0, n, 1)
+        if not (self.split and not post):
+            pyamg.amg_core.gauss_seidel(A.indptr, A.indices, A.data, x, b, n - 1, -1, -1)
 
     def _cycle(self, level, b):
         if level == len(self.A) - 1:
             return self.lu.solve(b)
         A = self.A[level]
         x = np.zeros_like(b)
-        self._smooth(A, x, b)
+        self._smooth(A, x, b, post=False)
         x += self.P[level] @ self._cycle(level + 1, self.R[level] @ (b - A @ x))
-        self._smooth(A, x, b)
+        self._smooth(A, x, b, post=True)
         return x
 
     def __call__(self, b):
         return self._cycle(0, np.ascontiguousarray(b, dtype=float).ravel())
 
 
-def _preconditioner(ml, options):
+def _preconditioner(ml, options, smoothing="symmetric"):
     """``r -> M r``: the lean V-cycle when the hierarchy uses the default smoothers
-    and ``splu``, else PyAMG's own."""
+    and ``splu``, else PyAMG's own (``smoothing`` applies to the lean one only)."""
     o = options or {}
     if ("presmoother" in o or "postsmoother" in o or o.get("coarse_solver") != "splu"
             or len(ml.levels) < 2):
         return ml.aspreconditioner().matvec
-    return _VCycle(ml)
+    return _VCycle(ml, smoothing)
 
 
 def pcg(A, b, x0=None, M=None, rtol=1e-10, maxiter=1000):
@@ -178,7 +189,8 @@ def pcg(A, b, x0=None, M=None, rtol=1e-10, maxiter=1000):
 
 
 def solve_dirichlet(A, b, dirichlet=None, values=0.0, x0=None, method="rs", rtol=1e-10,
-                    maxiter=1000, cache=None, amg_options=None, amg_matrix=None):
+                    maxiter=1000, cache=None, amg_options=None, amg_matrix=None,
+                    smoothing="symmetric"):
     """Solve ``A x = b`` with ``x = values`` on the Dirichlet nodes, by AMG-preconditioned CG.
 
     Parameters
@@ -209,6 +221,10 @@ def solve_dirichlet(A, b, dirichlet=None, values=0.0, x0=None, method="rs", rtol
         ``A``'s: any SPD matrix spectrally equivalent to ``A`` with fewer
         nonzeros preconditions CG as well at a cheaper setup (the flow solver
         passes the plain ``K`` for its stabilised pressure matrix).
+    smoothing : {"symmetric", "split"}
+        Gauss–Seidel sweeps of the V-cycle (see :class:`_VCycle`):
+        PyAMG's symmetric pair before and after the coarse correction, or
+        one forward sweep before and one backward sweep after.
 
     Returns
     -------
@@ -244,7 +260,7 @@ def solve_dirichlet(A, b, dirichlet=None, values=0.0, x0=None, method="rs", rtol
     if I.size == 0:
         return x, SolveInfo(0, 0.0, True, 0, 0.0, 0.0, method)
     key = (id(A_in), id(amg_matrix), method, repr(sorted((amg_options or {}).items())),
-           fixed.tobytes())
+           smoothing, fixed.tobytes())
     if cache is not None and cache.get("key") == key:
         AII, AIF, ml = cache["AII"], cache["AIF"], cache["ml"]
         t0 = t1 = time.perf_counter()
@@ -253,7 +269,7 @@ def solve_dirichlet(A, b, dirichlet=None, values=0.0, x0=None, method="rs", rtol
         AIF = A[I][:, fixed]
         t0 = time.perf_counter()
         P = AII if amg_matrix is None else sp.csr_matrix(amg_matrix)[I][:, I]
-        ml = _preconditioner(amg_solver(P, method, amg_options), amg_options)
+        ml = _preconditioner(amg_solver(P, method, amg_options), amg_options, smoothing)
         if cache is not None:
             # keep A_in and amg_matrix alive so that their ids stay valid keys
             cache.update(key=key, AII=AII, AIF=AIF, ml=ml, A=A_in, P=amg_matrix)

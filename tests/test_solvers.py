@@ -164,3 +164,23 @@ def test_pcg_is_scipys_cg():
     # unpreconditioned, and a budget too small to converge
     x, its, ok = pcg(A, b, rtol=1e-9, maxiter=3)
     assert its == 3 and not ok
+
+
+def test_split_smoothing_vcycle_is_a_symmetric_positive_preconditioner():
+    import pyamg
+    from mfem_py.solvers import _VCycle, amg_solver, pcg
+    rng = np.random.default_rng(6)
+    A = pyamg.gallery.poisson((40, 40), format="csr")
+    ml = amg_solver(A, "sa", {"smooth": None, "max_levels": 2, "coarse_solver": "splu"})
+    M = _VCycle(ml, "split")
+    x, y = rng.random((2, A.shape[0]))
+    # symmetric (forward sweep before, backward after) and positive
+    assert x @ M(y) == pytest.approx(y @ M(x), rel=1e-12)
+    assert x @ M(x) > 0 and y @ M(y) > 0
+    # it differs from PyAMG's symmetric pairs, and CG converges with it
+    assert np.abs(M(x) - _VCycle(ml)(x)).max() > 1e-6 * np.abs(M(x)).max()
+    b = rng.random(A.shape[0])
+    sol, its, ok = pcg(A, b, M=M, rtol=1e-10)
+    assert ok and np.linalg.norm(b - A @ sol) < 1e-10 * np.linalg.norm(b)
+    with pytest.raises(ValueError, match="smoothing"):
+        _VCycle(ml, "jacobi")
