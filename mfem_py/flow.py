@@ -503,25 +503,36 @@ class FlowSolver:
         return int(drop.sum())
 
     def _wall_averager(self, tess):
-        """Sparse ``(N, N)`` row-normalised map: wall node -> mean of its fluid neighbours.
+        """``v -> (n_wall, dim)``: each wall node's mean of the velocities of its fluid neighbours.
 
-        Neighbours share a kept simplex. Used for the slip condition: a wall
-        node's velocity is the tangential part of the mean velocity of the
-        fluid nodes next to it (kinematic slip). Integrating the wall nodes'
-        own momentum equations instead is unstable: a dry wall node reached
-        only through a corner element has a tiny lumped mass (measured: wall
-        speeds of 1e1 m/s within 190 steps of a dam break at h = a/20).
+        Neighbours share a kept simplex (a neighbour counted once per shared
+        simplex); wall nodes with none get 0. Used for the slip condition: a
+        wall node's velocity is the tangential part of the mean velocity of
+        the fluid nodes next to it (kinematic slip). Integrating the wall
+        nodes' own momentum equations instead is unstable: a dry wall node
+        reached only through a corner element has a tiny lumped mass
+        (measured: wall speeds of 1e1 m/s within 190 steps of a dam break at
+        h = a/20). Pairs and ``bincount`` instead of a sparse ``(N, N)``
+        matrix: 0.3 instead of 1.0 ms per step on 3,000 nodes.
         """
+        w = self.state.is_wall
         simp = tess.simplices[tess.kept_simplices]
+        nw = w[simp].sum(axis=1)
+        simp = simp[(nw > 0) & (nw < simp.shape[1])]  # simplices with wall and fluid nodes
         d1 = simp.shape[1]
         i = np.repeat(simp, d1, axis=1).ravel()
         j = np.tile(simp, (1, d1)).ravel()
-        w = self.state.is_wall
         m = w[i] & ~w[j]
+        i, j = i[m], j[m]
         n = len(w)
-        A = sp.csr_matrix((np.ones(m.sum()), (i[m], j[m])), shape=(n, n))
-        cnt = np.asarray(A.sum(axis=1)).ravel()
-        return sp.diags(np.where(cnt > 0, 1.0 / np.maximum(cnt, 1), 0.0)) @ A
+        walls = np.flatnonzero(w)
+        cnt = np.bincount(i, minlength=n)[walls]
+        inv = np.where(cnt > 0, 1.0 / np.maximum(cnt, 1), 0.0)
+
+        def average(v):
+            return np.column_stack([np.bincount(i, weights=v[j, k], minlength=n)[walls]
+                                    for k in range(v.shape[1])]) * inv[:, None]
+        return average
 
     def _remove_close(self):
         """Node management: merge fluid pairs closer than ``remove_gamma*h``, drop
@@ -617,36 +628,42 @@ class FlowSolver:
             v[w] = 0.0
             return v
         n = s.wall_normal[w]
-        vw = (averager @ v)[w]
+        vw = averager(v)
         vw -= np.sum(vw * n, axis=1)[:, None] * n
         vw[np.all(n == 0, axis=1)] = 0.0
         v[w] = vw
         return v
 
-    def _inverted(self, tess, disp):
-        """Number of kept simplices whose signed measure would become negative.
+    def _inversion_check(self, tess):
+        """``disp -> number of kept simplices that the displacement would invert``.
 
         Counted only beyond ``inversion_tol * h**dim`` (in units of the signed
         determinant): an interior sliver of near-zero measure can flip under
         any motion, which the next re-tessellation repairs; a time step that
-        is too large inverts elements by an O(h^dim) amount.
+        is too large inverts elements by an O(h^dim) amount. The undeformed
+        edges and determinants are computed once per step, not per halving.
         """
+        d = tess.dim
         simp = tess.simplices[tess.kept_simplices]
         # Elements on a wall facet are left out: one of them "inverts" when a
         # fluid node crosses the wall line, which the wall correction handles.
-        simp = simp[self.state.is_wall[simp].sum(axis=1) < tess.dim]
+        simp = simp[self.state.is_wall[simp].sum(axis=1) < d]
         x0 = tess.points[simp]
-        x1 = x0 + disp[simp]
-        det0 = _edge_det(x0[:, 1:] - x0[:, :1])
-        det1 = _edge_det(x1[:, 1:] - x1[:, :1])
-        d = tess.dim
+        e0 = x0[:, 1:] - x0[:, :1]
+        det0 = _edge_det(e0)
         # Slivers (|det| < 0.1 h^d) are left out too: the bottom layer of a
         # spreading flow is compressed onto the floor (Lagrangian kinematics),
         # and its slivers flip as nodes slide past wall nodes (measured at
         # h = a/20 near T = 2: 8 of 30 steps halved for such slivers), which the
         # next re-tessellation repairs; a too-large step inverts sound elements.
         sound = np.abs(det0) >= 0.1 * self.h ** d
-        return int(np.sum(sound & (np.sign(det0) * det1 < -self.inversion_tol * self.h ** d)))
+        simp, e0, sgn = simp[sound], e0[sound], np.sign(det0[sound])
+        tol = -self.inversion_tol * self.h ** d
+
+        def count(disp):
+            u = disp[simp]
+            return int(np.sum(sgn * _edge_det(e0 + (u[:, 1:] - u[:, :1])) < tol))
+        return count
 
     # --------------------------------------------------------------- step
     def step(self, dt=None):
@@ -711,6 +728,7 @@ class FlowSolver:
             c = self.stabilization  # K + c (K - Σ G_dᵀ M_L⁻¹ G_d), in one pass
             Kpress = sp.csr_matrix((1.0 + c) * K - c * _projected_gradient_product(G, ML))
         averager = self._wall_averager(tess) if self.wall == "slip" else None
+        inverted = self._inversion_check(tess)
         halvings = 0
         solve_cache = {}  # a halving changes only the right-hand side
         t_setup = t_solve = 0.0
@@ -735,7 +753,7 @@ class FlowSolver:
                 raise FlowError(f"NaN/inf in the solution at step {self.step_count + 1}, "
                                 f"t = {self.t:.6g} s")
             disp = np.where(fluid[:, None], dt * v_new, 0.0)
-            n_inv = self._inverted(tess, disp)
+            n_inv = inverted(disp)
             if n_inv == 0:
                 break
             if halvings >= self.max_halvings or 0.5 * dt < self.dt_min:

@@ -131,3 +131,20 @@ def test_flow_operators_equal_separate_assembly(dim):
     # different orders per operator: falls back to separate assembly, same result
     K2, ML2, G2 = Assembler(tess).flow_operators()
     assert _rel(K2, Assembler(tess).K()) < 1e-13
+
+
+def test_packed_integer_argsort_matches_argsort():
+    from mfem_py.assembly import _argsort_int
+    rng = np.random.default_rng(3)
+    for n, size in ((50, 1000), (3000, 52000)):
+        key = rng.integers(0, n * n, size)
+        order, sk = _argsort_int(key, n * n)
+        assert np.array_equal(sk, np.sort(key))
+        assert np.array_equal(key[order], sk)
+        # ties keep their input order (the packed positions sort ascending)
+        tie = np.flatnonzero(sk[1:] == sk[:-1]) + 1
+        assert tie.size and np.all(order[tie] > order[tie - 1])
+    # too many bits for packing: the argsort fallback
+    key = rng.integers(0, 2 ** 62, 100)
+    order, sk = _argsort_int(key, 2 ** 62)
+    assert np.array_equal(sk, np.sort(key)) and np.array_equal(key[order], sk)

@@ -187,6 +187,7 @@ def test_bad_fluid_properties(kw, match):
     (dict(theta=1.5), "theta"),
     (dict(wall="sticky"), "wall"),
     (dict(alpha=0.0), "alpha"),
+    (dict(delaunay="cgal"), "delaunay backend"),
 ])
 def test_bad_solver_parameters(kw, match):
     state, domain = _tank()
@@ -334,3 +335,49 @@ def test_node_insertion_joins_at_the_end_of_the_step_and_fills_the_hole():
         sol.step()
     assert 1 <= sol.node_insertions <= 3
     assert sol._insertion_sites(sol.tessellate()) is None
+
+
+def test_wall_averager_is_the_mean_over_fluid_neighbours_per_shared_simplex():
+    state, domain = _tank()
+    sol = FlowSolver(state, FluidProperties(), 0.01, domain=domain, wall_top=0.15)
+    tess = sol.tessellate()
+    rng = np.random.default_rng(12)
+    v = rng.standard_normal(state.x.shape)
+    got = sol._wall_averager(tess)(v)
+    # reference: loop over kept simplices
+    w = state.is_wall
+    acc = np.zeros_like(v)
+    cnt = np.zeros(len(w))
+    for simp in tess.simplices[tess.kept_simplices]:
+        for i in simp:
+            for j in simp:
+                if w[i] and not w[j]:
+                    acc[i] += v[j]
+                    cnt[i] += 1
+    ref = np.where(cnt[:, None] > 0, acc / np.maximum(cnt, 1)[:, None], 0.0)[w]
+    assert np.allclose(got, ref, rtol=1e-13, atol=1e-15)
+    assert (cnt[w] > 0).any() and (cnt[w] == 0).any()  # wet and dry wall nodes
+
+
+def test_inversion_check_counts_sound_elements_only():
+    state, domain = _tank(h=0.025)
+    sol = FlowSolver(state, FluidProperties(), 0.025, domain=domain, wall_top=0.15)
+    tess = sol.tessellate()
+    count = sol._inversion_check(tess)
+    disp = np.zeros_like(state.x)
+    assert count(disp) == 0
+    # a uniform translation of the fluid inverts nothing
+    disp[state.fluid] = (0.01, -0.004)
+    assert count(disp) == 0
+    # an interior node pushed 1.5 h sideways inverts the sound triangles it crosses
+    fl = np.flatnonzero(state.fluid)
+    k = fl[np.argmin(np.linalg.norm(state.x[fl] - (0.1, 0.075), axis=1))]
+    disp[:] = 0.0
+    disp[k] = (1.5 * 0.025, 0.0)
+    n = count(disp)
+    simp = tess.simplices[tess.kept_simplices]
+    x0, x1 = state.x[simp], state.x[simp] + disp[simp]
+    det = lambda x: (x[:, 1, 0] - x[:, 0, 0]) * (x[:, 2, 1] - x[:, 0, 1]) - \
+        (x[:, 1, 1] - x[:, 0, 1]) * (x[:, 2, 0] - x[:, 0, 0])
+    flipped = np.sign(det(x0)) * det(x1) < -0.01 * 0.025 ** 2
+    assert n == int(flipped.sum()) > 0
