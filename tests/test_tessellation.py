@@ -309,3 +309,21 @@ def test_delaunay_backend_choice():
         assert delaunay_backend(2) == "triangle"
         with pytest.raises(ValueError, match="qhull_options"):
             Tessellation(p, delaunay="triangle", qhull_options="Qt")
+
+
+def test_pair_components_match_scipy():
+    import scipy.sparse as sp
+    from scipy.sparse.csgraph import connected_components
+    from mfem_py.tessellation import _pair_components
+    rng = np.random.default_rng(21)
+    for m, k in ((10, 4), (200, 150), (500, 700)):
+        a, b = rng.integers(0, m, k), rng.integers(0, m, k)
+        n, lab = _pair_components(a, b, m)
+        nr, ref = connected_components(sp.coo_matrix((np.ones(k), (a, b)), shape=(m, m)),
+                                       directed=False)
+        assert n == nr and np.array_equal(lab, ref)
+    # a long chain needs the pointer jumping to finish quickly
+    m = 1000
+    perm = rng.permutation(m)
+    n, lab = _pair_components(perm[:-1], perm[1:], m)
+    assert n == 1 and np.all(lab == 0)
