@@ -95,17 +95,27 @@ class _VCycle:
     """
 
     def __init__(self, ml, smoothing="symmetric"):
+        levels = ml.levels
+        # aggregation builds P and R as BSR matrices; CSR products are cheaper
+        self._setup([sp.csr_matrix(lv.A) for lv in levels],
+                    [sp.csr_matrix(lv.P) for lv in levels[:-1]],
+                    [sp.csr_matrix(lv.R) for lv in levels[:-1]], smoothing)
+
+    @classmethod
+    def from_levels(cls, A, P, R, smoothing="symmetric"):
+        """V-cycle on explicit levels: CSR matrices ``A`` (fine to coarse), ``P``, ``R``."""
+        self = cls.__new__(cls)
+        self._setup(A, P, R, smoothing)
+        return self
+
+    def _setup(self, A, P, R, smoothing):
+        from scipy.sparse.linalg import splu
         if smoothing not in ("symmetric", "split"):
             raise ValueError(f"smoothing must be 'symmetric' or 'split', got {smoothing!r}")
         self.split = smoothing == "split"
-        from scipy.sparse.linalg import splu
-        levels = ml.levels
-        self.A = [sp.csr_matrix(lv.A) for lv in levels]
-        # aggregation builds P and R as BSR matrices; CSR products are cheaper
-        self.P = [sp.csr_matrix(lv.P) for lv in levels[:-1]]
-        self.R = [sp.csr_matrix(lv.R) for lv in levels[:-1]]
-        self.lu = splu(sp.csc_matrix(levels[-1].A))
-        n = self.A[0].shape[0]
+        self.A, self.P, self.R = A, P, R
+        self.lu = splu(sp.csc_matrix(A[-1]))
+        n = A[0].shape[0]
         self.shape = (n, n)
 
     def _smooth(self, A, x, b, post):
@@ -127,6 +137,49 @@ class _VCycle:
 
     def __call__(self, b):
         return self._cycle(0, np.ascontiguousarray(b, dtype=float).ravel())
+
+
+#: The PyAMG options for which :func:`_two_level_aggregation` builds the same
+#: hierarchy as ``smoothed_aggregation_solver`` (the flow's 2-D default).
+_TWO_LEVEL_UA = {"smooth": None, "max_levels": 2, "coarse_solver": "splu"}
+
+
+def _two_level_aggregation(A, smoothing="symmetric"):
+    """Two-level unsmoothed-aggregation V-cycle, PyAMG's algorithm without its setup overhead.
+
+    The hierarchy of ``smoothed_aggregation_solver(A, smooth=None,
+    max_levels=2, coarse_solver="splu")`` built from PyAMG's own kernels —
+    symmetric strength (θ = 0), standard aggregation, the constant
+    candidate improved by four symmetric Gauss–Seidel sweeps on ``A B = 0``,
+    the tentative prolongator ``T`` (candidate normalised per aggregate),
+    ``A_c = Tᵀ A T`` — in about half the time of PyAMG's setup on the
+    flow's 3,000-unknown pressure systems (its ``MultilevelSolver`` and BSR
+    conversions). Returns ``None`` where PyAMG would not build two levels
+    (at most 10 unknowns) or nothing aggregates.
+    """
+    from pyamg.aggregation.aggregate import standard_aggregation
+    from pyamg.strength import symmetric_strength_of_connection
+
+    n = A.shape[0]
+    if n <= 10:
+        return None
+    C = symmetric_strength_of_connection(A, 0.0)
+    agg_op = sp.csr_matrix(standard_aggregation(C)[0])
+    nc = agg_op.shape[1]
+    if nc == 0:
+        return None
+    B = np.ones(n)
+    zero = np.zeros(n)
+    for _ in range(4):
+        pyamg.amg_core.gauss_seidel(A.indptr, A.indices, A.data, B, zero, 0, n, 1)
+        pyamg.amg_core.gauss_seidel(A.indptr, A.indices, A.data, B, zero, n - 1, -1, -1)
+    rows = np.flatnonzero(np.diff(agg_op.indptr))  # aggregated nodes (isolated ones are not)
+    agg = agg_op.indices
+    norm = np.sqrt(np.bincount(agg, weights=B[rows] ** 2, minlength=nc))
+    T = sp.csr_matrix((B[rows] / norm[agg], (rows, agg)), shape=(n, nc))
+    R = sp.csr_matrix(T.T)
+    Ac = sp.csr_matrix(R @ (A @ T))
+    return _VCycle.from_levels([A, Ac], [T], [R], smoothing)
 
 
 def _preconditioner(ml, options, smoothing="symmetric"):
@@ -269,7 +322,11 @@ def solve_dirichlet(A, b, dirichlet=None, values=0.0, x0=None, method="rs", rtol
         AIF = A[I][:, fixed]
         t0 = time.perf_counter()
         P = AII if amg_matrix is None else sp.csr_matrix(amg_matrix)[I][:, I]
-        ml = _preconditioner(amg_solver(P, method, amg_options), amg_options, smoothing)
+        ml = None
+        if method == "sa" and amg_options == _TWO_LEVEL_UA:
+            ml = _two_level_aggregation(sp.csr_matrix(P, dtype=float), smoothing)
+        if ml is None:
+            ml = _preconditioner(amg_solver(P, method, amg_options), amg_options, smoothing)
         if cache is not None:
             # keep A_in and amg_matrix alive so that their ids stay valid keys
             cache.update(key=key, AII=AII, AIF=AIF, ml=ml, A=A_in, P=amg_matrix)

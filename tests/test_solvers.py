@@ -184,3 +184,22 @@ def test_split_smoothing_vcycle_is_a_symmetric_positive_preconditioner():
     assert ok and np.linalg.norm(b - A @ sol) < 1e-10 * np.linalg.norm(b)
     with pytest.raises(ValueError, match="smoothing"):
         _VCycle(ml, "jacobi")
+
+
+@pytest.mark.parametrize("smoothing", ["symmetric", "split"])
+def test_lean_two_level_aggregation_is_pyamgs_hierarchy(smoothing, system):
+    from mfem_py.flow import FLOW_AMG_OPTIONS
+    from mfem_py.solvers import _TWO_LEVEL_UA, _VCycle, _two_level_aggregation, amg_solver
+    assert FLOW_AMG_OPTIONS["sa"] == _TWO_LEVEL_UA
+    tess, K, b = system
+    D = tess.boundary_nodes
+    I = np.setdiff1d(np.arange(len(b)), D)
+    A = sp.csr_matrix(K)[I][:, I]
+    ml = amg_solver(A, "sa", _TWO_LEVEL_UA)
+    ref = _VCycle(ml, smoothing)
+    lean = _two_level_aggregation(A, smoothing)
+    assert lean.A[1].shape == ml.levels[1].A.shape and len(ml.levels) == 2
+    x = np.random.default_rng(5).random(A.shape[0])
+    assert np.abs(lean(x) - ref(x)).max() <= 1e-11 * np.abs(ref(x)).max()
+    # too small for two levels: no lean hierarchy (solve_dirichlet uses PyAMG's)
+    assert _two_level_aggregation(sp.identity(8, format="csr")) is None
