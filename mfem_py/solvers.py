@@ -241,6 +241,18 @@ def pcg(A, b, x0=None, M=None, rtol=1e-10, maxiter=1000):
     return x, maxiter, bool(np.sqrt(r @ r) < tol)
 
 
+def _principal_submatrix(A, keep):
+    """``A[keep][:, keep]`` of a CSR matrix in one pass over its entries (boolean
+    ``keep``); scipy's two fancy-indexing passes took twice as long."""
+    n = A.shape[0]
+    rows = np.repeat(np.arange(n), np.diff(A.indptr))
+    sel = keep[rows] & keep[A.indices]
+    new = np.cumsum(keep) - 1  # old index -> new index of the kept nodes
+    m = int(keep.sum())
+    indptr = np.r_[0, np.cumsum(np.bincount(new[rows[sel]], minlength=m))]
+    return sp.csr_matrix((A.data[sel], new[A.indices[sel]], indptr), shape=(m, m))
+
+
 def solve_dirichlet(A, b, dirichlet=None, values=0.0, x0=None, method="rs", rtol=1e-10,
                     maxiter=1000, cache=None, amg_options=None, amg_matrix=None,
                     smoothing="symmetric"):
@@ -315,13 +327,13 @@ def solve_dirichlet(A, b, dirichlet=None, values=0.0, x0=None, method="rs", rtol
     key = (id(A_in), id(amg_matrix), method, repr(sorted((amg_options or {}).items())),
            smoothing, fixed.tobytes())
     if cache is not None and cache.get("key") == key:
-        AII, AIF, ml = cache["AII"], cache["AIF"], cache["ml"]
+        AII, ml = cache["AII"], cache["ml"]
         t0 = t1 = time.perf_counter()
     else:
-        AII = A[I][:, I]
-        AIF = A[I][:, fixed]
+        AII = _principal_submatrix(A, ~fixed)
         t0 = time.perf_counter()
-        P = AII if amg_matrix is None else sp.csr_matrix(amg_matrix)[I][:, I]
+        P = AII if amg_matrix is None else _principal_submatrix(sp.csr_matrix(amg_matrix),
+                                                                 ~fixed)
         ml = None
         if method == "sa" and amg_options == _TWO_LEVEL_UA:
             ml = _two_level_aggregation(sp.csr_matrix(P, dtype=float), smoothing)
@@ -329,9 +341,11 @@ def solve_dirichlet(A, b, dirichlet=None, values=0.0, x0=None, method="rs", rtol
             ml = _preconditioner(amg_solver(P, method, amg_options), amg_options, smoothing)
         if cache is not None:
             # keep A_in and amg_matrix alive so that their ids stay valid keys
-            cache.update(key=key, AII=AII, AIF=AIF, ml=ml, A=A_in, P=amg_matrix)
+            cache.update(key=key, AII=AII, ml=ml, A=A_in, P=amg_matrix)
         t1 = time.perf_counter()
-    rhs = b[I] - AIF @ x[fixed]
+    rhs = b[I]
+    if np.any(x[fixed] != 0):  # the flow's Dirichlet values are 0: no A_IF needed
+        rhs = rhs - A[I][:, fixed] @ x[fixed]
     guess = None if x0 is None else np.asarray(x0, dtype=float)[I]
     bnorm = np.linalg.norm(rhs)
     if bnorm == 0.0:

@@ -203,3 +203,28 @@ def test_lean_two_level_aggregation_is_pyamgs_hierarchy(smoothing, system):
     assert np.abs(lean(x) - ref(x)).max() <= 1e-11 * np.abs(ref(x)).max()
     # too small for two levels: no lean hierarchy (solve_dirichlet uses PyAMG's)
     assert _two_level_aggregation(sp.identity(8, format="csr")) is None
+
+
+def test_principal_submatrix_is_fancy_indexing(system):
+    from mfem_py.solvers import _principal_submatrix
+    _, K, b = system
+    keep = np.random.default_rng(2).random(len(b)) < 0.7
+    sub = _principal_submatrix(sp.csr_matrix(K), keep)
+    ref = sp.csr_matrix(K)[keep][:, keep]
+    assert sub.shape == ref.shape and sub.has_sorted_indices
+    assert abs(sub - ref).max() == 0.0 and sub.nnz == ref.nnz
+
+
+def test_nonzero_dirichlet_values_enter_the_right_hand_side(system):
+    tess, K, b = system
+    D = tess.boundary_nodes
+    g = 1.0 + tess.points[D, 0]
+    x, info = solve_dirichlet(K, b, D, g, rtol=1e-12)
+    assert info.converged and np.allclose(x[D], g)
+    # against a direct solve of the condensed system K_II x_I = b_I - K_ID g
+    from scipy.sparse.linalg import spsolve
+    I = np.setdiff1d(np.arange(len(b)), D)
+    Kc = sp.csr_matrix(K)
+    ref = spsolve(sp.csc_matrix(Kc[I][:, I]), b[I] - Kc[I][:, D] @ g)
+    assert np.abs(x[I] - ref).max() < 1e-9 * np.abs(ref).max()
+    assert np.abs(ref).max() > 0.5  # the boundary values matter
