@@ -38,7 +38,7 @@ from .flow import FlowError, FlowSolver, FluidProperties
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["DamBreakResult", "run_dam_break", "compare_with_experiment", "package_versions",
+__all__ = ["DamBreakResult", "run_dam_break", "dam_break_solver", "compare_with_experiment", "package_versions",
            "write_outputs", "new_series", "prepare_output"]
 
 
@@ -47,7 +47,8 @@ def package_versions():
     """Versions of Python and of the packages the results depend on."""
     import importlib.metadata as md
     out = {"python": platform.python_version(), "platform": platform.platform()}
-    for name in ("mfem_py", "numpy", "scipy", "scikit-fem", "pyamg", "meshio", "matplotlib"):
+    for name in ("mfem_py", "numpy", "scipy", "scikit-fem", "pyamg", "meshio", "matplotlib",
+                 "triangle"):
         try:
             out[name] = md.version(name)
         except md.PackageNotFoundError:
@@ -145,6 +146,24 @@ def compare_with_experiment(T, Z, tau=None, H=None, T_max=3.0):
     return out
 
 
+def dam_break_solver(resolution=20, column_width=0.146, column_height=0.292, tank_width=0.584,
+                     g=9.81, **solver_options):
+    """The dam break's :class:`~mfem_py.flow.FlowSolver`, at rest with its initial pressure.
+
+    Water (ρ = 1000 kg/m³, μ = 1e-3 Pa s), ``h = column_width / resolution``,
+    the column against the left wall of the tank; what :func:`run_dam_break`
+    steps, without its per-step diagnostics (for benchmarks). Returns
+    ``(solver, tessellation0)``, the latter the t = 0 tessellation (its
+    alpha-shape volume is the reference of the volume change).
+    """
+    h = column_width / resolution
+    state, domain = dam_break_state(h, column_width, column_height, tank_width)
+    fluid = FluidProperties(density=1000.0, viscosity=1.0e-3, gravity=(0.0, -g))
+    solver = FlowSolver(state, fluid, h, domain=domain, wall_top=column_height,
+                        **solver_options)
+    return solver, solver.set_initial_pressure()
+
+
 def run_dam_break(out=None, resolution=20, t_end=None, T_end=3.0, column_width=0.146,
                   column_height=0.292, tank_width=0.584, probe_heights=(0.01, 0.05, 0.1),
                   frames=30, write_vtu=True, write_images=True, progress=None,
@@ -183,11 +202,9 @@ def run_dam_break(out=None, resolution=20, t_end=None, T_end=3.0, column_width=0
     a = column_width
     h, n2, tscale, t_end = dam_break_scales(resolution, column_width, column_height, t_end,
                                             T_end, g)
-    state, domain = dam_break_state(h, column_width, column_height, tank_width)
-    fluid = FluidProperties(density=1000.0, viscosity=1.0e-3, gravity=(0.0, -g))
-    solver = FlowSolver(state, fluid, h, domain=domain, wall_top=column_height,
-                        **solver_options)
-    tess0 = solver.set_initial_pressure()
+    solver, tess0 = dam_break_solver(resolution, column_width, column_height, tank_width,
+                                     g=g, **solver_options)
+    state, fluid = solver.state, solver.fluid
     V0 = tess0.volume
     probes = np.array([[tank_width, y] for y in probe_heights], float)
     params = {"method": "mfem", "resolution": resolution, "h": h, "a": a,

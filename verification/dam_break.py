@@ -48,9 +48,27 @@ SCHEMES = {
 }
 
 
+#: Perturbations of the finest slip level that change nothing but round-off-level
+#: detail (the CG tolerance around its default 1e-6, the Delaunay library): the
+#: flow is chaotic at node level, and their spread is the uncertainty of one run.
+ENSEMBLE = {
+    "default": {},
+    "rtol 2e-6": {"rtol": 2e-6},
+    "rtol 5e-7": {"rtol": 5e-7},
+    "rtol 3e-7": {"rtol": 3e-7},
+    "rtol 1e-7": {"rtol": 1e-7},
+    "Qhull": {"delaunay": "qhull"},
+    "Qhull, rtol 5e-7": {"delaunay": "qhull", "rtol": 5e-7},
+}
+
+
 def run(resolutions=FULL, noslip=True, T_end=3.0, out=None, scheme_resolution=None,
-        **solver_options):
-    """Run every level (slip, and no-slip if asked); return the results dict."""
+        ensemble=None, **solver_options):
+    """Run every level (slip, and no-slip if asked); return the results dict.
+
+    ``ensemble``: a dict name -> solver options (e.g. :data:`ENSEMBLE`) run at
+    the finest level with slip walls, to measure the run-to-run spread.
+    """
     levels = []
     for res in resolutions:
         for wall in (("slip", "noslip") if noslip else ("slip",)):
@@ -88,9 +106,23 @@ def run(resolutions=FULL, noslip=True, T_end=3.0, out=None, scheme_resolution=No
                         ("front_max_lead", "front_rms", "volume_change_pct_end", "steps", "cpu_s",
                          "error")})
             schemes.append({"name": name, "options": opts, "summary": s})
+    members = []
+    if ensemble:
+        fine = max(resolutions)
+        for name, opts in ensemble.items():
+            if not opts and slip and slip[-1]["resolution"] == fine:
+                s = slip[-1]["summary"]  # the default run is the finest level above
+            else:
+                s = run_dam_break(None, resolution=fine, T_end=T_end,
+                                  **{**solver_options, **opts}).summary
+            logger.info("ensemble %-18s lead %.3f rms %.3f dV %.2f %%", name,
+                        s["front_max_lead"], s["front_rms"], s["volume_change_pct_end"])
+            members.append({"name": name, "options": opts,
+                            "summary": {k: v for k, v in s.items() if k != "timings"}})
     result = {"levels": levels, "convergence": conv, "T_end": T_end,
               "solver_options": solver_options, "schemes": schemes,
-              "scheme_resolution": scheme_resolution}
+              "scheme_resolution": scheme_resolution, "ensemble": members,
+              "ensemble_resolution": max(resolutions) if members else None}
     if out is not None:
         write(result, Path(out))
     return result
@@ -120,6 +152,22 @@ def markdown(result):
         lines += ["", f"Front convergence (slip), a/{c['coarse']} vs a/{c['fine']} at the Table-2 "
                       f"times: max |ΔZ| = {c['max_dZ']:.3f} (tolerance max(0.05, 2h_coarse/a) = "
                       f"{c['tolerance']:.3f}): {'converged' if c['converged'] else 'NOT converged'}."]
+    if result.get("ensemble"):
+        ens = result["ensemble"]
+        leads = np.array([m["summary"]["front_max_lead"] for m in ens])
+        lines += ["", f"## Run-to-run spread at h = a/{result['ensemble_resolution']} (slip walls)",
+                  "", "The same case with perturbations that change only round-off-level detail "
+                  "(CG tolerance around the default 1e-6, Delaunay library): the flow is chaotic "
+                  "at node level, so one run's front is one draw from this spread.", "",
+                  "| run | front max lead | front max trail | front RMS | ΔV at T=3 (%) | steps |",
+                  "|---|---|---|---|---|---|"]
+        for m in ens:
+            s = m["summary"]
+            lines.append(f"| {m['name']} | {s['front_max_lead']:+.3f} | {s['front_max_trail']:.3f} | "
+                         f"{s['front_rms']:.3f} | {s['volume_change_pct_end']:+.2f} | {s['steps']} |")
+        lines += ["", f"Front max lead: min {leads.min():+.3f}, median {np.median(leads):+.3f}, "
+                      f"max {leads.max():+.3f}; {int(np.sum(leads <= 0.35))} of {len(leads)} runs "
+                      "within the +0.35 bound."]
     if result.get("schemes"):
         lines += ["", f"## Scheme study at h = a/{result['scheme_resolution']} (slip walls)", "",
                   "| scheme | front max lead | front RMS | ΔV at end (%) | steps | CPU (s) | outcome |",
@@ -172,12 +220,15 @@ def write(result, out):
 def main(argv=None):
     ap = argparse.ArgumentParser(description="2-D dam-break verification")
     ap.add_argument("--quick", action="store_true", help="coarse levels only (a/8, a/12)")
+    ap.add_argument("--no-ensemble", action="store_true",
+                    help="skip the run-to-run spread at the finest level")
     ap.add_argument("--out", default=str(Path(__file__).parent / "results"))
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(message)s")
     logger.setLevel(logging.INFO)
     res = run(QUICK if args.quick else FULL, out=args.out,
-              scheme_resolution=None if args.quick else 20)
+              scheme_resolution=None if args.quick else 20,
+              ensemble=None if (args.quick or args.no_ensemble) else ENSEMBLE)
     print(markdown(res))
     print(f"wrote {args.out}/dam_break.md, .json, .png")
     return 0
