@@ -48,6 +48,7 @@ def calibration_ms(repeats=20):
 def bench(resolution, T_end):
     from threadpoolctl import threadpool_limits
     from mfem_py.dambreak import run_dam_break
+    from mfem_py.tessellation import delaunay_backend
 
     with threadpool_limits(1):
         w0, c0 = time.perf_counter(), time.process_time()
@@ -71,7 +72,8 @@ def bench(resolution, T_end):
             "solver_cpu_s": tm["cpu"], "diagnostics_wall_s": diag,
             "stages_wall_s": stages,
             "per_step_ms": {k: 1e3 * v / max(steps, 1) for k, v in stages.items()},
-            "front_max_lead": s.get("front_max_lead"), "volume_change_pct": s["volume_change_pct_end"]}
+            "front_max_lead": s.get("front_max_lead"), "volume_change_pct": s["volume_change_pct_end"],
+            "delaunay_backend": delaunay_backend(2)}
 
 
 def main(argv=None):
@@ -87,7 +89,7 @@ def main(argv=None):
         r = bench(res, T)
         r["calibration_qhull_3000_ms"] = [round(cal0, 3), round(calibration_ms(), 3)]
         ps = r["per_step_ms"]
-        print(f"a/{res}: {r['n_fluid']} fluid (+{r['n_wall']} wall) nodes, {r['steps']} steps to "
+        print(f"a/{res} ({r['delaunay_backend']} Delaunay): {r['n_fluid']} fluid (+{r['n_wall']} wall) nodes, {r['steps']} steps to "
               f"T = {T}: {r['cpu_s']:.1f} s CPU, {r['wall_s']:.1f} s wall "
               f"(solver {r['solver_cpu_s']:.1f} s CPU; calibration Qhull(3000) "
               f"{r['calibration_qhull_3000_ms'][0]:.2f} / {r['calibration_qhull_3000_ms'][1]:.2f} ms "
