@@ -56,6 +56,7 @@ from .tessellation import Tessellation, _edge_det, delaunay_backend
 logger = logging.getLogger(__name__)
 
 __all__ = ["FluidProperties", "ParticleState", "FlowSolver", "FlowError", "initial_pressure",
+           "floating_pins",
            "pressure_stabilization", "viscous_predictor", "FLOW_AMG_OPTIONS"]
 
 
@@ -233,6 +234,45 @@ def viscous_predictor(v, Kv, Kdiag, ML, nu, dt, acc):
     return (v + dt * acc - (dt * nu * inv)[:, None] * off) / (1.0 + sigma)[:, None]
 
 
+def floating_pins(K, fixed, height):
+    """Nodes to fix at ``p = 0``: the highest node of every cluster without a fixed node.
+
+    A cluster (connected component of ``K``'s graph) in which no node has
+    ``p = 0`` makes the condensed pressure matrix singular (its pressure is
+    defined up to a constant), and the AMG coarse solve then returns garbage:
+    measured in the a/20 dam break with C = 0.5, clusters of 4 and 6 nodes
+    enclosed by wall nodes gave the preconditioner an eigenvalue of -1e14
+    and CG stalled at step 306. Fixing ``p = 0`` at the cluster's top node
+    (``height`` largest) is the free-surface condition of an enclosed
+    pocket; it leaves every other cluster unchanged.
+
+    Parameters
+    ----------
+    K : sparse matrix, shape (N, N)
+    fixed : ndarray of bool, shape (N,)
+        Nodes with ``p = 0`` already (free surface, contact line, inactive).
+    height : ndarray, shape (N,)
+        Coordinate along the upward direction.
+
+    Returns
+    -------
+    ndarray of int
+        The nodes to fix (empty when every cluster has a fixed node).
+    """
+    from scipy.sparse.csgraph import connected_components
+    n_comp, lab = connected_components(K, directed=False)
+    if n_comp == 1 and fixed.any():
+        return np.zeros(0, np.int64)
+    has_fixed = np.bincount(lab[fixed], minlength=n_comp) > 0
+    free = np.flatnonzero(~has_fixed[lab])
+    if free.size == 0:
+        return free
+    # the highest node of each floating cluster (ties: the lowest index)
+    order = free[np.lexsort((free, -height[free]))]
+    first = np.unique(lab[order], return_index=True)[1]
+    return np.sort(order[first])
+
+
 def initial_pressure(tess, density, gravity, method="rs", wall_normal=None):
     """Pressure of the fluid at rest: ``K p = ρ ∫ ∇N_i · g``, ``p = 0`` on the free surface.
 
@@ -327,6 +367,12 @@ class FlowSolver:
         chosen on the step's tessellation and the nodes join at the end of
         the step (state interpolated from its result), so the next step's
         tessellation includes them.
+    insert_at : {"end", "start"}
+        When the inserted nodes join: at the end of the step (default, state
+        interpolated from its result; no extra tessellation) or at its start
+        (state interpolated from the current one, then the step's nodes are
+        tessellated again, which costs a second tessellation on every step
+        that inserts).
     remove_gamma : float, optional
         Node management: merge fluid nodes closer than ``remove_gamma * h``
         (state averaged) and remove fluid nodes that close to a wall node.
@@ -371,6 +417,7 @@ class FlowSolver:
     stabilization: float = 1.0
     insert_omega: float = 1.0
     insert_every: int = 1
+    insert_at: str = "end"
     remove_gamma: float = None
     max_halvings: int = 6
     inversion_tol: float = 0.01
@@ -413,6 +460,8 @@ class FlowSolver:
         with np.errstate(invalid="ignore", divide="ignore"):
             s.wall_normal = np.where(nrm[:, None] > 0, s.wall_normal / nrm[:, None], 0.0)
         delaunay_backend(d, self.delaunay)  # a clear error for a bad name now, not at step 1
+        if self.insert_at not in ("end", "start"):
+            raise ValueError(f"insert_at must be 'end' or 'start', got {self.insert_at!r}")
         self._gravity = np.asarray(self.fluid.gravity, float)
         self._orders = _FLOW_ORDERS[d]
         if self.amg is None:
@@ -620,6 +669,18 @@ class FlowSolver:
             pc[rows] = np.einsum("em,em->e", N, p[enodes])
         return xc + dt * vc, vc, pc
 
+    def _append_fluid_nodes(self, x, v, p):
+        """Append fluid nodes (new ids) to the state; returns the new state."""
+        s = self.state
+        k, d = x.shape
+        self.state = ParticleState(
+            np.r_[s.ids, s.ids.max() + 1 + np.arange(k)], np.vstack([s.x, x]),
+            np.vstack([s.v, v]), np.r_[s.p, p], np.r_[s.is_wall, np.zeros(k, bool)],
+            np.vstack([s.wall_normal, np.zeros((k, d))]))
+        self.node_insertions += k
+        logger.debug("step %d: node management inserted %d node(s)", self.step_count + 1, k)
+        return self.state
+
     def _apply_walls(self, v, averager):
         """Wall velocities: zero (no-slip) or the tangential mean of fluid neighbours (slip)."""
         s = self.state
@@ -703,7 +764,17 @@ class FlowSolver:
         if insert:
             tn = time.perf_counter()
             sites = self._insertion_sites(tess)
-            self.timings["node_management"] += time.perf_counter() - tn
+            staged = 0.0
+            if sites is not None and self.insert_at == "start":
+                # the new nodes take part in this step: state from the current one,
+                # then a second tessellation
+                xn, vn, pn = self._inserted_state(sites, s.v, s.p, 0.0)
+                self._append_fluid_nodes(xn, vn, pn)
+                sites = None
+                tess, _ = self._tessellate_merged()
+                staged = self._add_tess_timings(tess)
+                s = self.state
+            self.timings["node_management"] += time.perf_counter() - tn - staged
         t1 = time.perf_counter()
         A = Assembler(tess, orders=self._orders, simplex_orders=_FLOW_SIMPLEX_ORDERS)
         K, ML, G = A.flow_operators()
@@ -715,6 +786,11 @@ class FlowSolver:
         iso = fluid & ~active
         # p = 0 on the free surface and where it meets the walls (contact line).
         p_zero = tess.free_surface | tess.contact_nodes(self._up, s.wall_normal)
+        pins = floating_pins(K, p_zero | ~active, s.x @ self._up)
+        if pins.size:
+            p_zero[pins] = True
+            logger.info("step %d: p = 0 at the top node of %d cluster(s) without a free "
+                        "surface", self.step_count + 1, pins.size)
         p_old = np.where(active & ~p_zero, s.p, 0.0)
         ML_safe = np.where(ML > 0, ML, 1.0)[:, None]
         d = s.x.shape[1]
@@ -772,15 +848,9 @@ class FlowSolver:
             # step: inserting them before the solve cost a second one on half
             # the steps), with the state interpolated from this step's result.
             xn, vn, pn = self._inserted_state(sites, v_new, s.p, dt)
-            k = len(xn)
-            s = self.state = ParticleState(
-                np.r_[s.ids, s.ids.max() + 1 + np.arange(k)], np.vstack([s.x, xn]),
-                np.vstack([s.v, vn]), np.r_[s.p, pn], np.r_[s.is_wall, np.zeros(k, bool)],
-                np.vstack([s.wall_normal, np.zeros((k, d))]))
-            fluid_now = np.r_[fluid, np.ones(k, bool)]
+            s = self._append_fluid_nodes(xn, vn, pn)
+            fluid_now = np.r_[fluid, np.ones(len(xn), bool)]
             disp_now = np.vstack([disp, dt * vn])
-            self.node_insertions += k
-            logger.debug("step %d: node management inserted %d node(s)", self.step_count + 1, k)
         else:
             fluid_now, disp_now = fluid, disp
         removed = corrected = 0

@@ -188,6 +188,7 @@ def test_bad_fluid_properties(kw, match):
     (dict(wall="sticky"), "wall"),
     (dict(alpha=0.0), "alpha"),
     (dict(delaunay="cgal"), "delaunay backend"),
+    (dict(insert_at="middle"), "insert_at"),
 ])
 def test_bad_solver_parameters(kw, match):
     state, domain = _tank()
@@ -318,14 +319,18 @@ def test_node_insertion_sites_interpolate_linear_fields_exactly():
     assert np.allclose(xn, xc + dt * v_exact, atol=1e-15)
 
 
-def test_node_insertion_joins_at_the_end_of_the_step_and_fills_the_hole():
+@pytest.mark.parametrize("insert_at", ["end", "start"])
+def test_node_insertion_fills_the_hole(insert_at):
     state, domain = _holed_tank()
     n0 = len(state.ids)
-    sol = FlowSolver(state, FluidProperties(), 0.01, domain=domain, wall_top=0.15)
+    sol = FlowSolver(state, FluidProperties(), 0.01, domain=domain, wall_top=0.15,
+                     insert_at=insert_at)
     sol.set_initial_pressure()
     rec = sol.step()
     k = sol.node_insertions
     assert k >= 1 and len(sol.state.ids) == n0 + k and rec.n_nodes == n0 + k
+    # "start": the new nodes were tessellated and solved in this step already
+    assert (len(sol.last_tessellation.points) == n0 + k) == (insert_at == "start")
     assert len(np.unique(sol.state.ids)) == len(sol.state.ids)
     new = sol.state.ids > state.ids.max()
     assert new.sum() == k and not sol.state.is_wall[new].any()
@@ -381,3 +386,35 @@ def test_inversion_check_counts_sound_elements_only():
         (x[:, 1, 1] - x[:, 0, 1]) * (x[:, 2, 0] - x[:, 0, 0])
     flipped = np.sign(det(x0)) * det(x1) < -0.01 * 0.025 ** 2
     assert n == int(flipped.sum()) > 0
+
+
+def test_floating_pins_fix_the_top_node_of_clusters_without_free_surface():
+    import scipy.sparse as sp
+    from mfem_py.flow import floating_pins
+    # three clusters: {0,1,2} with a fixed node, {3,4} and {5,6,7} without one
+    edges = [(0, 1), (1, 2), (3, 4), (5, 6), (6, 7)]
+    i, j = np.array(edges).T
+    K = sp.coo_matrix((np.ones(len(i)), (i, j)), shape=(8, 8))
+    K = sp.csr_matrix(K + K.T + sp.identity(8))
+    fixed = np.zeros(8, bool)
+    fixed[2] = True
+    height = np.array([0.0, 1.0, 2.0, 5.0, 3.0, 1.0, 4.0, 4.0])
+    assert floating_pins(K, fixed, height).tolist() == [3, 6]
+    fixed[[3, 6]] = True
+    assert floating_pins(K, fixed, height).size == 0
+
+
+def test_pinned_cluster_gives_a_nonsingular_pressure_system():
+    # a tank at rest with a 2x2 pocket of fluid nodes walled in at the far corner
+    from mfem_py.flow import floating_pins
+    from mfem_py.assembly import Assembler
+    state, domain = _tank()
+    sol = FlowSolver(state, FluidProperties(), 0.01, domain=domain, wall_top=0.15)
+    tess = sol.tessellate()
+    K = Assembler(tess).K()
+    fixed = tess.free_surface | ~tess.in_kept
+    # the tank's fluid has a free surface: nothing to pin
+    assert floating_pins(K, fixed, state.x[:, 1]).size == 0
+    # without the free surface the whole body floats: its top node is pinned
+    pins = floating_pins(K, ~tess.in_kept, state.x[:, 1])
+    assert pins.size == 1 and state.x[pins[0], 1] == state.x[tess.in_kept, 1].max()
