@@ -393,13 +393,18 @@ class FlowSolver:
         PyAMG options of the pressure solve (default
         ``FLOW_AMG_OPTIONS[amg]``).
     rtol : float
-        CG tolerance of the pressure solve (relative to the right-hand side,
-        which the incremental scheme's ``K pⁿ`` dominates). Default 1e-6:
-        against 1e-8 it took 24 instead of 32 CG iterations per step at
-        h = a/40 and left the dam break's front (max lead, trail, RMS),
-        residual height and volume change unchanged to three decimals at
-        a/10 and a/20; at a/40 the lead moved by 0.009, the size of the
-        node-level chaos (the same as other round-off-level changes).
+        CG tolerance of the pressure solve, relative to the right-hand side
+        of the pressure *increment* ``pⁿ⁺¹ − θ pⁿ`` (solved from a zero
+        guess: the same iterates as ``pⁿ⁺¹`` from ``pⁿ``). Relative to the
+        full right-hand side, which the hydrostatic ``θ K pⁿ`` dominates at
+        rest, a 1e-6 tolerance left an O(1e-6) pressure error that let the
+        lattice tank at rest drift (0.036 √(gH) after 1 s); relative to the
+        increment the tank stays at rest to 1e-14 √(gH). In the dam break
+        the increment's right-hand side is 0.36-0.86 of the full one (a/34),
+        so 1e-6 here is slightly stricter than 1e-6 of the full system,
+        which, against 1e-8, took 24 instead of 32 CG iterations at a/40 and
+        left the a/10 and a/20 fronts, heights and volumes unchanged to three
+        decimals.
     """
 
     state: ParticleState
@@ -803,6 +808,7 @@ class FlowSolver:
         if self.stabilization > 0:
             c = self.stabilization  # K + c (K - Σ G_dᵀ M_L⁻¹ G_d), in one pass
             Kpress = sp.csr_matrix((1.0 + c) * K - c * _projected_gradient_product(G, ML))
+        Kpress_p_old = Kpress @ p_old if self.theta > 0 else 0.0
         averager = self._wall_averager(tess) if self.wall == "slip" else None
         inverted = self._inversion_check(tess)
         halvings = 0
@@ -812,14 +818,17 @@ class FlowSolver:
             v_star = viscous_predictor(s.v, Kv, Kdiag, ML, mu / rho, dt, acc)
             v_star[~active] = 0.0
             v_star = self._apply_walls(v_star, averager)
-            rhs = -(rho / dt) * divergence(G, v_star) + self.theta * Kp_old
-            p_new, info = solve_dirichlet(Kpress, rhs, p_zero, 0.0, x0=p_old,
-                                          method=self.amg, rtol=self.rtol, cache=solve_cache,
-                                          amg_options=self._amg_options, amg_matrix=K,
-                                          smoothing=FLOW_SMOOTHING[self.amg])
+            # Solved for the increment dp = p_new - θ p_old (zero initial guess: the
+            # same Krylov iterates as p_new from p_old), so that the CG tolerance is
+            # relative to what changes, not to the hydrostatic part K p_old.
+            rhs = -(rho / dt) * divergence(G, v_star) + self.theta * (Kp_old - Kpress_p_old)
+            dp, info = solve_dirichlet(Kpress, rhs, p_zero, 0.0, method=self.amg,
+                                       rtol=self.rtol, cache=solve_cache,
+                                       amg_options=self._amg_options, amg_matrix=K,
+                                       smoothing=FLOW_SMOOTHING[self.amg])
             t_setup += info.setup_time
             t_solve += info.solve_time
-            dp = p_new - self.theta * p_old
+            p_new = self.theta * p_old + dp
             corr = np.column_stack([G[k] @ dp for k in range(d)]) / ML_safe
             v_new = v_star - (dt / rho) * corr
             v_new[~active] = 0.0

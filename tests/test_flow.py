@@ -40,6 +40,21 @@ def test_hydrostatic_tank_stays_at_rest(jit):
     assert abs(sol.history[-1].volume / V0 - 1) < 0.005
 
 
+def test_lattice_tank_stays_at_rest_to_round_off():
+    # The rest state is a discrete fixed point: only round-off and the CG
+    # tolerance move it. With the tolerance relative to the full right-hand side
+    # (hydrostatic K p dominates) an O(rtol) pressure error grew to 3e-9 sqrt(gH)
+    # by 0.4 s and a jump to 0.02 sqrt(gH) at 0.43 s; relative to the increment
+    # the velocities stay at 1e-14 sqrt(gH).
+    H, h = 0.1, 0.005
+    state, domain = _tank(h, H)
+    sol = FlowSolver(state, FluidProperties(), h, domain=domain, wall_top=1.5 * H)
+    sol.set_initial_pressure()
+    vmax = []
+    sol.run(0.45, callback=lambda s, r: vmax.append(r.max_speed))
+    assert max(vmax) < 1e-9 * np.sqrt(G * H)
+
+
 def test_initial_pressure_is_hydrostatic_in_a_tank():
     H, h = 0.1, 0.01
     state, domain = _tank(h, H, 0.25)
