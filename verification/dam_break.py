@@ -83,15 +83,18 @@ def run(resolutions=FULL, noslip=True, T_end=3.0, out=None, scheme_resolution=No
                            "H": r.series["H"], "volume_change_pct": r.series["volume_change_pct"]})
     slip = [lv for lv in levels if lv["wall"] == "slip"]
     conv = None
+    Te, _ = load_martin_moyce_front()
+    Te = Te[(Te > 0) & (Te <= T_end)]
+
+    def max_dz(fine_T, fine_Z, coarse):
+        return float(np.max(np.abs(np.interp(Te, np.r_[0, fine_T], np.r_[1, fine_Z]) -
+                                   np.interp(Te, np.r_[0, coarse["T"]], np.r_[1, coarse["Z"]]))))
     if len(slip) >= 2:
         c, f = slip[-2], slip[-1]
-        Te, _ = load_martin_moyce_front()
-        Te = Te[(Te > 0) & (Te <= T_end)]
-        dz = np.abs(np.interp(Te, np.r_[0, f["T"]], np.r_[1, f["Z"]]) -
-                    np.interp(Te, np.r_[0, c["T"]], np.r_[1, c["Z"]]))
+        dz = max_dz(f["T"], f["Z"], c)
         tol = max(0.05, 2 * c["h"] / 0.146)
         conv = {"coarse": c["resolution"], "fine": f["resolution"],
-                "max_dZ": float(dz.max()), "tolerance": tol, "converged": bool(dz.max() <= tol)}
+                "max_dZ": dz, "tolerance": tol, "converged": bool(dz <= tol)}
     schemes = []
     if scheme_resolution:
         from mfem_py.flow import FlowError
@@ -111,13 +114,15 @@ def run(resolutions=FULL, noslip=True, T_end=3.0, out=None, scheme_resolution=No
         fine = max(resolutions)
         for name, opts in ensemble.items():
             if not opts and slip and slip[-1]["resolution"] == fine:
-                s = slip[-1]["summary"]  # the default run is the finest level above
+                s, T, Z = slip[-1]["summary"], slip[-1]["T"], slip[-1]["Z"]  # the finest level
             else:
-                s = run_dam_break(None, resolution=fine, T_end=T_end,
-                                  **{**solver_options, **opts}).summary
+                r = run_dam_break(None, resolution=fine, T_end=T_end, **{**solver_options, **opts})
+                s, T, Z = r.summary, r.series["T"], r.series["Z"]
+            # convergence measure against the default next-coarser level
+            dz = max_dz(T, Z, slip[-2]) if len(slip) >= 2 else None
             logger.info("ensemble %-18s lead %.3f rms %.3f dV %.2f %%", name,
                         s["front_max_lead"], s["front_rms"], s["volume_change_pct_end"])
-            members.append({"name": name, "options": opts,
+            members.append({"name": name, "options": opts, "max_dZ_vs_coarser": dz,
                             "summary": {k: v for k, v in s.items() if k != "timings"}})
     result = {"levels": levels, "convergence": conv, "T_end": T_end,
               "solver_options": solver_options, "schemes": schemes,
@@ -159,15 +164,24 @@ def markdown(result):
                   "", "The same case with perturbations that change only round-off-level detail "
                   "(CG tolerance around the default 1e-6, Delaunay library): the flow is chaotic "
                   "at node level, so one run's front is one draw from this spread.", "",
-                  "| run | front max lead | front max trail | front RMS | ΔV at T=3 (%) | steps |",
-                  "|---|---|---|---|---|---|"]
+                  "| run | front max lead | front max trail | front RMS | ΔV at T=3 (%) | steps | "
+                  "max \\|ΔZ\\| vs the coarser level |",
+                  "|---|---|---|---|---|---|---|"]
         for m in ens:
             s = m["summary"]
+            dz = m.get("max_dZ_vs_coarser")
             lines.append(f"| {m['name']} | {s['front_max_lead']:+.3f} | {s['front_max_trail']:.3f} | "
-                         f"{s['front_rms']:.3f} | {s['volume_change_pct_end']:+.2f} | {s['steps']} |")
+                         f"{s['front_rms']:.3f} | {s['volume_change_pct_end']:+.2f} | {s['steps']} | "
+                         f"{'–' if dz is None else f'{dz:.3f}'} |")
         lines += ["", f"Front max lead: min {leads.min():+.3f}, median {np.median(leads):+.3f}, "
                       f"max {leads.max():+.3f}; {int(np.sum(leads <= 0.35))} of {len(leads)} runs "
                       "within the +0.35 bound."]
+        dzs = np.array([m["max_dZ_vs_coarser"] for m in ens if m.get("max_dZ_vs_coarser") is not None])
+        if dzs.size and result["convergence"]:
+            tol = result["convergence"]["tolerance"]
+            lines += [f"Convergence measure against the a/{result['convergence']['coarse']} run: "
+                      f"min {dzs.min():.3f}, median {np.median(dzs):.3f}, max {dzs.max():.3f}; "
+                      f"{int(np.sum(dzs <= tol))} of {dzs.size} within {tol:.3f}."]
     if result.get("schemes"):
         lines += ["", f"## Scheme study at h = a/{result['scheme_resolution']} (slip walls)", "",
                   "| scheme | front max lead | front RMS | ΔV at end (%) | steps | CPU (s) | outcome |",
