@@ -146,17 +146,6 @@ def compare_with_experiment(T, Z, tau=None, H=None, T_max=3.0):
     return out
 
 
-def _step_edges(sol, rec):
-    """Delaunay edges of the step just taken, in the current node numbering (nodes
-    inserted at the end of the step come last), or None when nodes were removed."""
-    tess = getattr(sol, "last_tessellation", None)
-    if tess is None or rec.removed or len(tess.points) > len(sol.state.x):
-        return None
-    simp = tess.simplices
-    d1 = simp.shape[1]
-    return np.concatenate([simp[:, [i, j]] for i in range(d1) for j in range(i + 1, d1)])
-
-
 def dam_break_solver(resolution=20, column_width=0.146, column_height=0.292, tank_width=0.584,
                      g=9.81, **solver_options):
     """The dam break's :class:`~mfem_py.flow.FlowSolver`, at rest with its initial pressure.
@@ -238,7 +227,7 @@ def run_dam_break(out=None, resolution=20, t_end=None, T_end=3.0, column_width=0
     def record(sol, rec):
         s = sol.state
         T = sol.t * tscale
-        xf = front_position(s.x, s.fluid, h, edges=_step_edges(sol, rec))
+        xf = front_position(s.x, s.fluid, h)
         yr = residual_height(s.x, s.fluid, h, band=1.5)
         for c, v in (("step", rec.step), ("t", sol.t), ("dt", rec.dt), ("T", T),
                      ("Z", xf / a), ("tau", sol.t * np.sqrt(g / a)),

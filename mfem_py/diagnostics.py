@@ -136,8 +136,7 @@ def fluid_body(points, fluid_mask, h, connect=1.5, body="largest", wall_x=0.0):
     return out
 
 
-def front_position(points, fluid_mask, h, connect=1.5, body="largest", wall_x=0.0,
-                   edges=None):
+def front_position(points, fluid_mask, h, connect=1.5, body="largest", wall_x=0.0):
     """Surge-front position: largest ``x`` of the main connected fluid body.
 
     See the module docstring and :func:`fluid_body` for the definition of
@@ -151,16 +150,6 @@ def front_position(points, fluid_mask, h, connect=1.5, body="largest", wall_x=0.
         Node spacing (m).
     connect, body, wall_x
         As in :func:`fluid_body`.
-    edges : ndarray of int, shape (E, 2), optional
-        Candidate node pairs (e.g. the edges of a recent Delaunay
-        tessellation of the nodes). A shortcut, exact whenever it applies:
-        the fluid pairs among them that are at most ``connect * h`` apart
-        are true links, so their components refine the true ones; if one
-        of them holds more than half of the fluid nodes and the rightmost
-        fluid node, the main body (``body="largest"``) is its true
-        component and the front is the largest ``x`` of all fluid nodes.
-        Otherwise the k-d tree search runs (1.5 against 0.5 ms on 2,700
-        nodes).
 
     Returns
     -------
@@ -168,40 +157,12 @@ def front_position(points, fluid_mask, h, connect=1.5, body="largest", wall_x=0.
         Absolute ``x`` coordinate (m); the dimensionless front is
         ``(x_front - wall_x) / a``. NaN if there is no fluid node.
     """
-    points, mask = _points_mask(points, fluid_mask)
-    if edges is not None and body == "largest":
-        x = _front_by_edges(points, mask, h, connect, edges)
-        if x is not None:
-            return x
+    points, _ = _points_mask(points, fluid_mask)
     sel = fluid_body(points, fluid_mask, h, connect=connect, body=body, wall_x=wall_x)
     if not sel.any():
         logger.warning("front_position: no fluid nodes")
         return float("nan")
     return float(points[sel, 0].max())
-
-
-def _front_by_edges(points, mask, h, connect, edges):
-    """The front when the candidate ``edges`` certify it (see :func:`front_position`), else None."""
-    idx = np.flatnonzero(mask)
-    if idx.size == 0:
-        return None
-    e = np.asarray(edges)
-    if e.ndim != 2 or e.shape[1] != 2 or e.size == 0:
-        return None
-    if e.min() < 0 or e.max() >= len(points):
-        raise ValueError("edges refer to nodes outside points")
-    e = e[mask[e[:, 0]] & mask[e[:, 1]]]
-    d = points[e[:, 0]] - points[e[:, 1]]
-    e = e[np.einsum("nd,nd->n", d, d) <= (connect * h) ** 2]
-    n = len(points)
-    graph = coo_matrix((np.ones(len(e), dtype=np.int8), (e[:, 0], e[:, 1])), shape=(n, n))
-    _, labels = connected_components(graph, directed=False)
-    counts = np.bincount(labels[idx])
-    big = np.argmax(counts)
-    front = idx[np.argmax(points[idx, 0])]
-    if 2 * counts[big] > idx.size and labels[front] == big:
-        return float(points[front, 0])
-    return None
 
 
 def residual_height(points, fluid_mask, h, wall_x=0.0, band=1.0, floor=0.0, axis=-1):

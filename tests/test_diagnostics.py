@@ -208,28 +208,3 @@ def test_probe_values_direct_and_tree_paths_agree(monkeypatch):
     monkeypatch.setattr(dg, "_DIRECT_PROBE_PAIRS", 0)
     tree = probe_values(pts, vals, probes, radius=0.1)
     assert np.allclose(direct, tree, rtol=1e-13, atol=0)
-
-
-def test_front_by_candidate_edges_is_exact_or_falls_back():
-    """The Delaunay-edge shortcut gives the k-d tree front, with droplets ahead too."""
-    from scipy.spatial import Delaunay
-    from mfem_py.diagnostics import _front_by_edges, front_position
-    from mfem_py.geometry import jitter, lattice
-    h = 0.01
-    body = jitter(lattice([0, 0], [0.4, 0.1], h), h, 0.3, seed=3)
-    cases = [(np.zeros((0, 2)), True),                          # no droplet: shortcut applies
-             (np.array([[0.43, 0.0], [0.431, 0.012]]), False),  # droplet ahead: k-d tree
-             (np.array([[0.4 + 1.2 * h, 0.05]]), True)]         # node ahead, connected
-    for extra, certified in cases:
-        p = np.vstack([body, extra])
-        fluid = np.ones(len(p), bool)
-        fluid[::17] = False                                     # some "wall" nodes
-        simp = Delaunay(p).simplices
-        edges = np.concatenate([simp[:, [0, 1]], simp[:, [1, 2]], simp[:, [0, 2]]])
-        ref = front_position(p, fluid, h)
-        assert front_position(p, fluid, h, edges=edges) == ref
-        assert (_front_by_edges(p, fluid, h, 1.5, edges) is not None) == certified
-        if not certified:
-            assert ref < 0.43  # the droplet is not the front
-    with pytest.raises(ValueError, match="outside"):
-        front_position(p, fluid, h, edges=np.array([[0, len(p)]]))
