@@ -240,9 +240,9 @@ def floating_pins(K, fixed, height):
     A cluster (connected component of ``K``'s graph) in which no node has
     ``p = 0`` makes the condensed pressure matrix singular (its pressure is
     defined up to a constant), and the AMG coarse solve then returns garbage:
-    measured in the a/20 dam break with C = 0.5, clusters of 4 and 6 nodes
-    enclosed by wall nodes gave the preconditioner an eigenvalue of -1e14
-    and CG stalled at step 306. Fixing ``p = 0`` at the cluster's top node
+    measured in the a/20 dam break with C = 0.5, two clusters of 4 and 6
+    nodes without a free-surface node gave the preconditioner an eigenvalue
+    of -1e14 and CG stalled at step 306. Fixing ``p = 0`` at the cluster's top node
     (``height`` largest) is the free-surface condition of an enclosed
     pocket; it leaves every other cluster unchanged.
 
