@@ -236,12 +236,16 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true", help="coarse levels only (a/8, a/12)")
     ap.add_argument("--no-ensemble", action="store_true",
                     help="skip the run-to-run spread at the finest level")
+    ap.add_argument("--levels", type=int, nargs="+", default=None,
+                    help="resolutions a/h to run instead of 10 20 40 (e.g. 40 80)")
+    ap.add_argument("--no-schemes", action="store_true", help="skip the scheme study at a/20")
     ap.add_argument("--out", default=str(Path(__file__).parent / "results"))
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(message)s")
     logger.setLevel(logging.INFO)
-    res = run(QUICK if args.quick else FULL, out=args.out,
-              scheme_resolution=None if args.quick else 20,
+    levels = tuple(args.levels) if args.levels else (QUICK if args.quick else FULL)
+    res = run(levels, out=args.out,
+              scheme_resolution=None if (args.quick or args.no_schemes) else 20,
               ensemble=None if (args.quick or args.no_ensemble) else ENSEMBLE)
     print(markdown(res))
     print(f"wrote {args.out}/dam_break.md, .json, .png")
