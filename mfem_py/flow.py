@@ -776,7 +776,8 @@ class FlowSolver:
                 xn, vn, pn = self._inserted_state(sites, s.v, s.p, 0.0)
                 self._append_fluid_nodes(xn, vn, pn)
                 sites = None
-                tess, _ = self._tessellate_merged()
+                tess, merged2 = self._tessellate_merged()
+                merged += merged2
                 staged = self._add_tess_timings(tess)
                 s = self.state
             self.timings["node_management"] += time.perf_counter() - tn - staged
