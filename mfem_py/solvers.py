@@ -74,6 +74,15 @@ def amg_solver(A, method="rs", options=None):
     raise ValueError(f"unknown AMG method {method!r}; use 'rs' or 'sa'")
 
 
+def _gauss_seidel(A, x, b, forward=True, backward=True):
+    """Gauss–Seidel sweeps on CSR ``A`` in place (PyAMG's C kernel): forward, then backward."""
+    n = len(x)
+    if forward:
+        pyamg.amg_core.gauss_seidel(A.indptr, A.indices, A.data, x, b, 0, n, 1)
+    if backward:
+        pyamg.amg_core.gauss_seidel(A.indptr, A.indices, A.data, x, b, n - 1, -1, -1)
+
+
 class _VCycle:
     """One V-cycle of a PyAMG hierarchy as a preconditioner, without PyAMG's per-call overhead.
 
@@ -119,11 +128,8 @@ class _VCycle:
         self.shape = (n, n)
 
     def _smooth(self, A, x, b, post):
-        n = len(x)
-        if not (self.split and post):
-            pyamg.amg_core.gauss_seidel(A.indptr, A.indices, A.data, x, b, 0, n, 1)
-        if not (self.split and not post):
-            pyamg.amg_core.gauss_seidel(A.indptr, A.indices, A.data, x, b, n - 1, -1, -1)
+        _gauss_seidel(A, x, b, forward=not (self.split and post),
+                      backward=not (self.split and not post))
 
     def _cycle(self, level, b):
         if level == len(self.A) - 1:
@@ -171,8 +177,7 @@ def _two_level_aggregation(A, smoothing="symmetric"):
     B = np.ones(n)
     zero = np.zeros(n)
     for _ in range(4):
-        pyamg.amg_core.gauss_seidel(A.indptr, A.indices, A.data, B, zero, 0, n, 1)
-        pyamg.amg_core.gauss_seidel(A.indptr, A.indices, A.data, B, zero, n - 1, -1, -1)
+        _gauss_seidel(A, B, zero)
     rows = np.flatnonzero(np.diff(agg_op.indptr))  # aggregated nodes (isolated ones are not)
     agg = agg_op.indices
     norm = np.sqrt(np.bincount(agg, weights=B[rows] ** 2, minlength=nc))
@@ -197,9 +202,9 @@ def pcg(A, b, x0=None, M=None, rtol=1e-10, maxiter=1000):
 
     The algorithm and stopping test of ``scipy.sparse.linalg.cg``
     (``|r| < rtol |b|``, checked before each iteration) without its
-    per-iteration overhead (operator wrapping, callbacks): on the flow's
-    2,700-unknown pressure systems (~30 iterations) that overhead was a
-    third of the solve.
+    per-iteration overhead (operator wrapping, callbacks): 4-7 % faster on
+    the flow's 2,500-2,900-unknown pressure systems (21-29 iterations;
+    medians of 40 interleaved solves each).
 
     Parameters
     ----------
