@@ -87,7 +87,7 @@ FLOW_AMG_OPTIONS = {
     "rs": {"max_coarse": 500, "coarse_solver": "splu"},
 }
 #: Gauss–Seidel sweeps of the V-cycle per method (``solve_dirichlet``'s
-#: ``smoothing``): "split" (forward before, backward after) was 12-25 %
+#: ``smoothing``): "split" (forward before, backward after) was 11-25 %
 #: faster per solve than PyAMG's symmetric pairs on 2-D pressure systems
 #: with two-level aggregation; RS (3-D) keeps PyAMG's default, unmeasured.
 FLOW_SMOOTHING = {"sa": "split", "rs": "symmetric"}

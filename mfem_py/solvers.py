@@ -100,7 +100,7 @@ class _VCycle:
     each time: still a symmetric preconditioner, at half the smoothing work
     (measured on four 2,600-3,000-unknown pressure systems of the dam break
     with two-level aggregation: 21-29 instead of 19-27 CG iterations, but
-    12-25 % less time per solve).
+    11-25 % less time per solve).
     """
 
     def __init__(self, ml, smoothing="symmetric"):
@@ -158,9 +158,9 @@ def _two_level_aggregation(A, smoothing="symmetric"):
     symmetric strength (θ = 0), standard aggregation, the constant
     candidate improved by four symmetric Gauss–Seidel sweeps on ``A B = 0``,
     the tentative prolongator ``T`` (candidate normalised per aggregate),
-    ``A_c = Tᵀ A T`` — in about half the time of PyAMG's setup on the
-    flow's 3,000-unknown pressure systems (its ``MultilevelSolver`` and BSR
-    conversions). Returns ``None`` where PyAMG would not build two levels
+    ``A_c = Tᵀ A T`` — without PyAMG's ``MultilevelSolver`` and BSR
+    conversions: 1.5-2.0 instead of 1.8-2.3 ms (medians of 30) on the
+    flow's 2,500-2,900-unknown pressure systems, the V-cycle included. Returns ``None`` where PyAMG would not build two levels
     (at most 10 unknowns) or nothing aggregates.
     """
     from pyamg.aggregation.aggregate import standard_aggregation
