@@ -567,7 +567,8 @@ class FlowSolver:
         reached only through a corner element has a tiny lumped mass
         (measured: wall speeds of 1e1 m/s within 190 steps of a dam break at
         h = a/20). Pairs and ``bincount`` instead of a sparse ``(N, N)``
-        matrix: 0.3 instead of 1.0 ms per step on 3,000 nodes.
+        matrix: 0.19 instead of 0.58 ms per step (build and two uses) on
+        2,900 nodes.
         """
         w = self.state.is_wall
         simp = tess.simplices[tess.kept_simplices]
