@@ -284,19 +284,29 @@ def _weights_2d(x, P, size):
     return Ns, dNs, at_node
 
 
-def _laplace2d_block(x, nodes):
-    n, m, _ = nodes.shape
+def _ccw_polygons(nodes):
+    """Node centroid ``g``, size (largest node distance from it), the CCW order of
+    the nodes about ``g`` and the nodes in that order, for polygons ``(ne, m, 2)``."""
     g = nodes.mean(axis=1)
     rel = nodes - g[:, None, :]
     size = np.sqrt(np.max((rel ** 2).sum(-1), axis=1))
     order = np.argsort(np.arctan2(rel[..., 1], rel[..., 0]), axis=1)   # CCW
-    P = np.take_along_axis(nodes, order[..., None], axis=1)
-    Ns, dNs, at_node = _weights_2d(x, P, size)
+    return g, size, order, np.take_along_axis(nodes, order[..., None], axis=1)
 
+
+def _unsort(order, Ns, dNs):
+    """Values and gradients in CCW order back to the elements' node order."""
     N = np.empty_like(Ns)
     dN = np.empty_like(dNs)
     np.put_along_axis(N, order, Ns, axis=1)
     np.put_along_axis(dN, order[..., None], dNs, axis=1)
+    return N, dN
+
+
+def _laplace2d_block(x, nodes):
+    g, size, order, P = _ccw_polygons(nodes)
+    Ns, dNs, at_node = _weights_2d(x, P, size)
+    N, dN = _unsort(order, Ns, dNs)
 
     if np.any(at_node):
         idx = np.flatnonzero(at_node)
@@ -749,12 +759,8 @@ def _pad_edge(arrs, axis):
 # ---- 2-D ----------------------------------------------------------------
 def _laplace2d_owner(x, nodes, owner):
     """2-D with per-element ``nodes`` (ne, m, 2); same arithmetic as :func:`_laplace2d_block`."""
-    ne, m, _ = nodes.shape
-    g = nodes.mean(axis=1)
-    rel = nodes - g[:, None, :]
-    size = np.sqrt(np.max((rel ** 2).sum(-1), axis=1))
-    order = np.argsort(np.arctan2(rel[..., 1], rel[..., 0]), axis=1)   # CCW
-    Pe = np.take_along_axis(nodes, order[..., None], axis=1)
+    m = nodes.shape[1]
+    _, size, order, Pe = _ccw_polygons(nodes)
     n = x.shape[0]
     N = np.empty((n, m))
     dN = np.empty((n, m, 2))
@@ -763,12 +769,7 @@ def _laplace2d_owner(x, nodes, owner):
         sl = slice(s, min(s + CHUNK_2D, n))
         own = owner[sl]
         Ns, dNs, at_node = _weights_2d(x[sl], Pe[own], size[own])
-        o = order[own]
-        Nb = np.empty_like(Ns)
-        dNb = np.empty_like(dNs)
-        np.put_along_axis(Nb, o, Ns, axis=1)
-        np.put_along_axis(dNb, o[..., None], dNs, axis=1)
-        N[sl], dN[sl] = Nb, dNb
+        N[sl], dN[sl] = _unsort(order[own], Ns, dNs)
         if np.any(at_node):
             special.append(s + np.flatnonzero(at_node))
     if special:
