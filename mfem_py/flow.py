@@ -642,9 +642,10 @@ class FlowSolver:
         if big.size == 0:
             return None
         sizes = tess.element_size[big]
-        groups, start = [], 0
+        groups, elems, start = [], [], 0
         for m in np.unique(sizes):  # a few element sizes
             e = big[sizes == m]
+            elems.append(e)
             enodes = tess.element_node_index[tess.element_ptr[e][:, None] + np.arange(m)]
             xc = tess.element_centroid[e]
             if m == d + 1:
@@ -658,8 +659,7 @@ class FlowSolver:
                 N, _ = laplace_shape_3d(xc, tess.points[enodes], faces, owner=np.arange(len(e)))
             groups.append((np.arange(start, start + len(e)), enodes, N))
             start += len(e)
-        xc = tess.element_centroid[np.concatenate([big[sizes == m] for m in np.unique(sizes)])]
-        return xc, groups
+        return tess.element_centroid[np.concatenate(elems)], groups
 
     @staticmethod
     def _inserted_state(sites, v, p, dt):
