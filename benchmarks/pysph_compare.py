@@ -66,11 +66,12 @@ _MFEM_CODE = {
                 "    r = run_dam_break(None, resolution=34, T_end=2.66)\n"
                 "print(json.dumps({'steps': r.summary['steps']}))"),
     # the solver alone, like PySPH's run (which computes its diagnostics afterwards)
-    "solver": ("import json, math; from threadpoolctl import threadpool_limits\n"
-               "from mfem_py.dambreak import dam_break_solver\n"
+    "solver": ("import json; from threadpoolctl import threadpool_limits\n"
+               "from mfem_py.dambreak import dam_break_scales, dam_break_solver\n"
                "solver, _ = dam_break_solver(34)\n"
+               "t_end = dam_break_scales(34, 0.146, 0.292, T_end=2.66)[3]\n"
                "with threadpool_limits(1):\n"
-               "    solver.run(2.66 / math.sqrt(2 * 9.81 / 0.146))\n"
+               "    solver.run(t_end)\n"
                "print(json.dumps({'steps': solver.step_count}))"),
 }
 

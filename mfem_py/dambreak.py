@@ -156,7 +156,7 @@ def dam_break_solver(resolution=20, column_width=0.146, column_height=0.292, tan
     ``(solver, tessellation0)``, the latter the t = 0 tessellation (its
     alpha-shape volume is the reference of the volume change).
     """
-    h = column_width / resolution
+    h = dam_break_scales(resolution, column_width, column_height, g=g)[0]
     state, domain = dam_break_state(h, column_width, column_height, tank_width)
     fluid = FluidProperties(density=1000.0, viscosity=1.0e-3, gravity=(0.0, -g))
     solver = FlowSolver(state, fluid, h, domain=domain, wall_top=column_height,

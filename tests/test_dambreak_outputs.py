@@ -95,3 +95,19 @@ def test_failed_run_keeps_outputs(tmp_path, monkeypatch):
     assert "injected failure" in meta["summary"]["error"]
     assert len(VTUSeries.read_pvd(tmp_path / "vtu" / "dam_break.pvd")) >= 2
     assert not list(tmp_path.rglob("*.tmp*"))
+
+
+def test_dam_break_solver_is_the_examples_solver():
+    import numpy as np
+    from mfem_py.dambreak import dam_break_solver
+    sol, tess0 = dam_break_solver(8)
+    assert sol.h == 0.146 / 8 and sol.wall_top == 0.292
+    h = 0.146 / 8
+    # the t = 0 alpha-shape is the column (a x 2a) plus corner wall triangles of O(h^2)
+    assert abs(tess0.volume - 0.146 * 0.292) <= h ** 2
+    # the rest pressure with p = 0 on the free sides: positive inside, below rho g 2a
+    # (maximum principle)
+    p = sol.state.p
+    assert p.max() > 0 and p.max() < 1000 * 9.81 * 0.292 and p.min() >= -1e-9
+    with pytest.raises(ValueError, match="resolution"):
+        dam_break_solver(1)
