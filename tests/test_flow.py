@@ -430,6 +430,17 @@ def test_pinned_cluster_gives_a_nonsingular_pressure_system():
     fixed = tess.free_surface | ~tess.in_kept
     # the tank's fluid has a free surface: nothing to pin
     assert floating_pins(K, fixed, state.x[:, 1]).size == 0
-    # without the free surface the whole body floats: its top node is pinned
-    pins = floating_pins(K, ~tess.in_kept, state.x[:, 1])
+    # without the free surface the whole body floats: the condensed K is singular;
+    # its top node is pinned, and then the condensed K is positive definite
+    fixed = ~tess.in_kept
+    pins = floating_pins(K, fixed, state.x[:, 1])
     assert pins.size == 1 and state.x[pins[0], 1] == state.x[tess.in_kept, 1].max()
+
+    def smallest_eig(fix):
+        keep = ~fix
+        return np.linalg.eigvalsh(K.toarray()[np.ix_(keep, keep)])[[0, -1]]
+    lo, hi = smallest_eig(fixed)
+    assert abs(lo) < 1e-10 * hi
+    fixed[pins] = True
+    lo, hi = smallest_eig(fixed)
+    assert lo > 1e-6 * hi
