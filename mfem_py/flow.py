@@ -24,7 +24,11 @@ alpha-shape keeps a wall-wall-fluid triangle above each contact line) is
 still a discrete fixed point, and floor nodes (normal within 60° of the
 upward direction) stay Neumann so that they carry the pressure under a
 thin front (with p = 0 there, measured, the front falls onto the floor,
-rides on it and opens internal free surfaces).
+rides on it and opens internal free surfaces). Under a film one node thick
+(every fluid neighbour of the floor node on the free surface) the floor
+pressure is prescribed, the film's hydrostatic ``ρ|g|δ`` (``floor_film``):
+solved for, the film's flat elements gave the floor spikes of ±1e4 Pa under
+the surge front that kicked its nodes about.
 
 Walls: wall nodes carry ``v = 0`` (``wall="noslip"``) or, for
 ``wall="slip"``, the tangential part of the mean velocity of their fluid
@@ -377,6 +381,18 @@ class FlowSolver:
         Node management: merge fluid nodes closer than ``remove_gamma * h``
         (state averaged) and remove fluid nodes that close to a wall node.
         ``None``: off.
+    floor_film : {"hydrostatic", "zero", None}
+        Pressure of floor wall nodes whose fluid neighbours are all
+        free-surface nodes (under a film one node thick, e.g. the tip of a
+        dam-break surge): set to the film's hydrostatic pressure ``ρ|g|δ``
+        (default), set to 0, or solved for like any wall node (``None``, the
+        behaviour before; see :meth:`FlowSolver._floor_film`). Measured on
+        the slip dam break, max |ΔZ| of the front between levels a/10-a/20,
+        a/20-a/40, a/40-a/80: 0.224 / 0.100 / 0.035 hydrostatic against
+        0.092 / 0.107 / 0.069 solved, and the a/40 front's spread over
+        round-off perturbations 0.341-0.347 against 0.327-0.392 (max lead);
+        ``"zero"`` lets the film fall onto the floor (a/40 lead 0.388, ΔV
+        -1.9 %).
     max_halvings : int
         Halvings of ``Δt`` tried when an element would invert.
     inversion_tol : float
@@ -424,6 +440,7 @@ class FlowSolver:
     insert_every: int = 1
     insert_at: str = "end"
     remove_gamma: float = None
+    floor_film: str = "hydrostatic"
     max_halvings: int = 6
     inversion_tol: float = 0.01
     delaunay: str = "auto"
@@ -465,6 +482,9 @@ class FlowSolver:
         with np.errstate(invalid="ignore", divide="ignore"):
             s.wall_normal = np.where(nrm[:, None] > 0, s.wall_normal / nrm[:, None], 0.0)
         delaunay_backend(d, self.delaunay)  # a clear error for a bad name now, not at step 1
+        if self.floor_film not in ("hydrostatic", "zero", None):
+            raise ValueError(f"floor_film must be 'hydrostatic', 'zero' or None, got "
+                             f"{self.floor_film!r}")
         if self.insert_at not in ("end", "start"):
             raise ValueError(f"insert_at must be 'end' or 'start', got {self.insert_at!r}")
         self._gravity = np.asarray(self.fluid.gravity, float)
@@ -556,10 +576,24 @@ class FlowSolver:
         logger.info("step %d: merged %d coincident node pair(s)", self.step_count, int(drop.sum()))
         return int(drop.sum())
 
-    def _wall_averager(self, tess):
+    def _wall_fluid_pairs(self, tess):
+        """``(i, j)``: wall node ``i`` and fluid node ``j`` sharing a kept simplex
+        (a pair listed once per shared simplex)."""
+        w = self.state.is_wall
+        simp = tess.simplices[tess.kept_simplices]
+        nw = w[simp].sum(axis=1)
+        simp = simp[(nw > 0) & (nw < simp.shape[1])]  # simplices with wall and fluid nodes
+        d1 = simp.shape[1]
+        i = np.repeat(simp, d1, axis=1).ravel()
+        j = np.tile(simp, (1, d1)).ravel()
+        m = w[i] & ~w[j]
+        return i[m], j[m]
+
+    def _wall_averager(self, pairs):
         """``v -> (n_wall, dim)``: each wall node's mean of the velocities of its fluid neighbours.
 
-        Neighbours share a kept simplex (a neighbour counted once per shared
+        Neighbours share a kept simplex (``pairs`` from
+        :meth:`_wall_fluid_pairs`; a neighbour counted once per shared
         simplex); wall nodes with none get 0. Used for the slip condition: a
         wall node's velocity is the tangential part of the mean velocity of
         the fluid nodes next to it (kinematic slip). Integrating the wall
@@ -570,15 +604,8 @@ class FlowSolver:
         matrix: 0.19 instead of 0.58 ms per step (build and two uses) on
         2,900 nodes.
         """
+        i, j = pairs
         w = self.state.is_wall
-        simp = tess.simplices[tess.kept_simplices]
-        nw = w[simp].sum(axis=1)
-        simp = simp[(nw > 0) & (nw < simp.shape[1])]  # simplices with wall and fluid nodes
-        d1 = simp.shape[1]
-        i = np.repeat(simp, d1, axis=1).ravel()
-        j = np.tile(simp, (1, d1)).ravel()
-        m = w[i] & ~w[j]
-        i, j = i[m], j[m]
         n = len(w)
         walls = np.flatnonzero(w)
         cnt = np.bincount(i, minlength=n)[walls]
@@ -588,6 +615,37 @@ class FlowSolver:
             return np.column_stack([np.bincount(i, weights=v[j, k], minlength=n)[walls]
                                     for k in range(v.shape[1])]) * inv[:, None]
         return average
+
+    def _floor_film(self, tess, pairs):
+        """Floor wall nodes under a film one node thick, and their pressure.
+
+        A floor node (normal within 60° of the upward direction) whose fluid
+        neighbours are all free-surface nodes lies under a layer whose top
+        is its own fluid nodes. Its pressure is then set, not solved for:
+        the hydrostatic pressure ``ρ |g| δ`` of the film, ``δ`` the mean
+        height of those neighbours above it (``floor_film="hydrostatic"``),
+        or 0 (``"zero"``). Solved for (``None``), the continuity equation of
+        the film's flat elements put 1e4 Pa under the front of the a/20 dam
+        break (3.5x the column's own bottom pressure), alternating in sign
+        from step to step, which kicked the front nodes by up to 0.7 m/s a
+        step. Returns ``(mask, values)``, ``values`` of shape ``(N,)``.
+        """
+        s = self.state
+        n = len(s.ids)
+        if self.floor_film is None:
+            return np.zeros(n, bool), None
+        i, j = pairs
+        nfl = np.bincount(i, minlength=n)
+        interior = np.bincount(i, weights=~tess.free_surface[j], minlength=n)
+        floor = s.wall_normal @ self._up > 0.5
+        film = s.is_wall & floor & (nfl > 0) & (interior == 0)
+        values = np.zeros(n)
+        if self.floor_film == "hydrostatic" and film.any():
+            dz = np.maximum((s.x[j] - s.x[i]) @ self._up, 0.0)
+            mean_dz = np.bincount(i, weights=dz, minlength=n) / np.maximum(nfl, 1)
+            g = float(np.linalg.norm(self._gravity))
+            values[film] = self.fluid.density * g * mean_dz[film]
+        return film, values
 
     def _remove_close(self):
         """Node management: merge fluid pairs closer than ``remove_gamma*h``, drop
@@ -793,6 +851,9 @@ class FlowSolver:
         iso = fluid & ~active
         # p = 0 on the free surface and where it meets the walls (contact line).
         p_zero = tess.free_surface | tess.contact_nodes(self._up, s.wall_normal)
+        pairs = self._wall_fluid_pairs(tess)
+        film, p_film = self._floor_film(tess, pairs)
+        p_zero |= film  # Dirichlet nodes (value p_film on the film nodes, else 0)
         pins = floating_pins(K, p_zero | ~active, s.x @ self._up)
         if pins.size:
             p_zero[pins] = True
@@ -811,7 +872,7 @@ class FlowSolver:
             c = self.stabilization  # K + c (K - Σ G_dᵀ M_L⁻¹ G_d), in one pass
             Kpress = sp.csr_matrix((1.0 + c) * K - c * _projected_gradient_product(G, ML))
         Kpress_p_old = Kpress @ p_old if self.theta > 0 else 0.0
-        averager = self._wall_averager(tess) if self.wall == "slip" else None
+        averager = self._wall_averager(pairs) if self.wall == "slip" else None
         inverted = self._inversion_check(tess)
         halvings = 0
         solve_cache = {}  # a halving changes only the right-hand side
@@ -824,7 +885,8 @@ class FlowSolver:
             # same Krylov iterates as p_new from p_old), so that the CG tolerance is
             # relative to what changes, not to the hydrostatic part K p_old.
             rhs = -(rho / dt) * divergence(G, v_star) + self.theta * (Kp_old - Kpress_p_old)
-            dp, info = solve_dirichlet(Kpress, rhs, p_zero, 0.0, method=self.amg,
+            dp, info = solve_dirichlet(Kpress, rhs, p_zero, 0.0 if p_film is None else p_film,
+                                       method=self.amg,
                                        rtol=self.rtol, cache=solve_cache,
                                        amg_options=self._amg_options, amg_matrix=K,
                                        smoothing=FLOW_SMOOTHING[self.amg])

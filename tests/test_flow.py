@@ -363,7 +363,7 @@ def test_wall_averager_is_the_mean_over_fluid_neighbours_per_shared_simplex():
     tess = sol.tessellate()
     rng = np.random.default_rng(12)
     v = rng.standard_normal(state.x.shape)
-    got = sol._wall_averager(tess)(v)
+    got = sol._wall_averager(sol._wall_fluid_pairs(tess))(v)
     # reference: loop over kept simplices
     w = state.is_wall
     acc = np.zeros_like(v)
@@ -444,3 +444,66 @@ def test_pinned_cluster_gives_a_nonsingular_pressure_system():
     fixed[pins] = True
     lo, hi = smallest_eig(fixed)
     assert lo > 1e-6 * hi
+
+
+def _film_state(h=0.01):
+    """Floor wall nodes at y = 0 (x = 0..10h) under a row of 4 fluid nodes at y = 0.8 h."""
+    xw = np.column_stack([np.arange(11) * h, np.zeros(11)])
+    xf = np.column_stack([(3 + np.arange(4)) * h, np.full(4, 0.8 * h)])
+    normal = np.r_[np.tile([0.0, 1.0], (11, 1)), np.zeros((4, 2))]
+    return ParticleState.from_points(np.vstack([xw, xf]), np.r_[np.ones(11, bool),
+                                                                np.zeros(4, bool)], normal)
+
+
+@pytest.mark.parametrize("mode", ["hydrostatic", "zero"])
+def test_floor_under_a_one_node_film_gets_the_film_pressure(mode):
+    h = 0.01
+    sol = FlowSolver(_film_state(h), FluidProperties(), h, floor_film=mode)
+    tess = sol.tessellate()
+    film, values = sol._floor_film(tess, sol._wall_fluid_pairs(tess))
+    s = sol.state
+    # the floor nodes that share a kept triangle with the film, and only they
+    touched = np.zeros(len(s.ids), bool)
+    simp = tess.simplices[tess.kept_simplices]
+    touched[simp[(~s.is_wall[simp]).any(axis=1)].ravel()] = True
+    assert np.array_equal(film, touched & s.is_wall)
+    assert film.sum() >= 4
+    expected = 1000.0 * G * 0.8 * h if mode == "hydrostatic" else 0.0
+    assert np.allclose(values[film], expected, rtol=1e-12, atol=1e-12)
+    sol.step(1e-4)
+    assert np.allclose(sol.state.p[film], expected, rtol=1e-12, atol=1e-12)
+
+
+def test_floor_under_deep_fluid_is_not_film():
+    # the tank at rest: every floor node has an interior fluid neighbour
+    state, domain = _tank()
+    sol = FlowSolver(state, FluidProperties(), 0.01, domain=domain, wall_top=0.15)
+    tess = sol.tessellate()
+    film, _ = sol._floor_film(tess, sol._wall_fluid_pairs(tess))
+    assert not film.any()
+
+
+def test_floor_film_is_checked():
+    with pytest.raises(ValueError, match="floor_film"):
+        FlowSolver(_film_state(), FluidProperties(), 0.01, floor_film="yes")
+
+
+@pytest.mark.parametrize("mode,bounded", [("hydrostatic", True), (None, False)])
+def test_floor_pressure_under_the_surge_stays_below_the_static_column(mode, bounded):
+    # a/10 dam break to T = 3: on the floor ahead of the column (1.5a < x < 3.9a)
+    # the pressure of the spreading surge should stay below the column's own
+    # static bottom pressure rho g 2a. Solved for under the one-node film at the
+    # tip, the floor took 6,963 Pa (2.4 rho g 2a); with the film's hydrostatic
+    # pressure 1,398 Pa.
+    from mfem_py.dambreak import dam_break_solver, dam_break_scales
+    a = 0.146
+    _, _, _, t_end = dam_break_scales(10, a, 2 * a)
+    sol, _ = dam_break_solver(10, floor_film=mode)
+    peak = [0.0]
+
+    def watch(s, rec):
+        st = s.state
+        floor = st.is_wall & (st.x[:, 1] < 1e-9) & (st.x[:, 0] > 1.5 * a) & (st.x[:, 0] < 3.9 * a)
+        peak[0] = max(peak[0], float(st.p[floor].max()))
+    sol.run(t_end, callback=watch)
+    assert (peak[0] < 1000 * G * 2 * a) == bounded
