@@ -45,12 +45,14 @@ SCHEMES = {
     "theta=0 (non-incremental)": {"theta": 0.0, "stabilization": 0.0},
     "no node insertion": {"insert_omega": None},
     "cfl=0.5": {"cfl": 0.5},
+    "floor film solved for (floor_film=None)": {"floor_film": None},
+    "floor film p = 0 (floor_film='zero')": {"floor_film": "zero"},
 }
 
 
 #: Perturbations of the finest slip level that change nothing but round-off-level
-#: detail (the CG tolerance around its default 1e-6, the Delaunay library): the
-#: flow is chaotic at node level, and their spread is the uncertainty of one run.
+#: detail (the CG tolerance around its default 1e-6, the Delaunay library): their
+#: spread is the uncertainty of one run.
 ENSEMBLE = {
     "default": {},
     "rtol 2e-6": {"rtol": 2e-6},
@@ -63,11 +65,13 @@ ENSEMBLE = {
 
 
 def run(resolutions=FULL, noslip=True, T_end=3.0, out=None, scheme_resolution=None,
-        ensemble=None, **solver_options):
+        ensemble=None, extra_levels=(), **solver_options):
     """Run every level (slip, and no-slip if asked); return the results dict.
 
     ``ensemble``: a dict name -> solver options (e.g. :data:`ENSEMBLE`) run at
     the finest level with slip walls, to measure the run-to-run spread.
+    ``extra_levels``: finer resolutions run with slip walls only after the
+    others and reported on their own (the targets stay on ``resolutions``).
     """
     levels = []
     for res in resolutions:
@@ -95,6 +99,19 @@ def run(resolutions=FULL, noslip=True, T_end=3.0, out=None, scheme_resolution=No
         tol = max(0.05, 2 * c["h"] / 0.146)
         conv = {"coarse": c["resolution"], "fine": f["resolution"],
                 "max_dZ": dz, "tolerance": tol, "converged": bool(dz <= tol)}
+    extra = []
+    for res in extra_levels:
+        r = run_dam_break(None, resolution=res, T_end=T_end, **solver_options)
+        s = {k: v for k, v in r.summary.items() if k != "timings"}
+        logger.info("extra a/%d: %d steps, CPU %.1f s, lead %.3f", res, s["steps"], s["cpu_s"],
+                    s["front_max_lead"])
+        extra.append({"resolution": res, "wall": "slip", "h": r.params["h"],
+                      "n_fluid": r.params["n_fluid"], "summary": s,
+                      "T": r.series["T"], "Z": r.series["Z"]})
+    chain = slip + extra  # every consecutive pair of slip levels
+    pairs = [{"coarse": c["resolution"], "fine": f["resolution"],
+              "max_dZ": max_dz(f["T"], f["Z"], c), "tolerance": max(0.05, 2 * c["h"] / 0.146)}
+             for c, f in zip(chain[:-1], chain[1:])]
     schemes = []
     if scheme_resolution:
         from mfem_py.flow import FlowError
@@ -127,6 +144,7 @@ def run(resolutions=FULL, noslip=True, T_end=3.0, out=None, scheme_resolution=No
     result = {"levels": levels, "convergence": conv, "T_end": T_end,
               "solver_options": solver_options, "schemes": schemes,
               "scheme_resolution": scheme_resolution, "ensemble": members,
+              "extra_levels": extra, "level_pairs": pairs,
               "ensemble_resolution": max(resolutions) if members else None}
     if out is not None:
         write(result, Path(out))
@@ -157,13 +175,28 @@ def markdown(result):
         lines += ["", f"Front convergence (slip), a/{c['coarse']} vs a/{c['fine']} at the Table-2 "
                       f"times: max |ΔZ| = {c['max_dZ']:.3f} (tolerance max(0.05, 2h_coarse/a) = "
                       f"{c['tolerance']:.3f}): {'converged' if c['converged'] else 'NOT converged'}."]
+    if result.get("extra_levels"):
+        lines += ["", "Finer level(s), slip walls, run after the others (not part of the targets):",
+                  "", "| h | fluid nodes | front max lead | front max trail | front RMS | "
+                  "ΔV at T=3 (%) | steps | wall corr. | CPU (s) |", "|---|---|---|---|---|---|---|---|---|"]
+        for lv in result["extra_levels"]:
+            s = lv["summary"]
+            lines.append(f"| a/{lv['resolution']} | {lv['n_fluid']} | {s['front_max_lead']:+.3f} | "
+                         f"{s['front_max_trail']:.3f} | {s['front_rms']:.3f} | "
+                         f"{s['volume_change_pct_end']:+.2f} | {s['steps']} | "
+                         f"{s['wall_corrections']} | {s['cpu_s']:.1f} |")
+    if result.get("level_pairs"):
+        lines += ["", "Max |ΔZ| between consecutive slip levels at the Table-2 times: " +
+                  ", ".join(f"a/{p['coarse']}-a/{p['fine']} {p['max_dZ']:.3f} "
+                            f"(tol. {p['tolerance']:.3f})" for p in result["level_pairs"]) + "."]
     if result.get("ensemble"):
         ens = result["ensemble"]
         leads = np.array([m["summary"]["front_max_lead"] for m in ens])
         lines += ["", f"## Run-to-run spread at h = a/{result['ensemble_resolution']} (slip walls)",
                   "", "The same case with perturbations that change only round-off-level detail "
-                  "(CG tolerance around the default 1e-6, Delaunay library): the flow is chaotic "
-                  "at node level, so one run's front is one draw from this spread.", "",
+                  "(CG tolerance around the default 1e-6, Delaunay library): node-level detail "
+                  "(steps, wall corrections) differs, and the spread of the front is the "
+                  "uncertainty of one run's numbers.", "",
                   "| run | front max lead | front max trail | front RMS | ΔV at T=3 (%) | steps | "
                   "max \\|ΔZ\\| vs the coarser level |",
                   "|---|---|---|---|---|---|---|"]
@@ -220,6 +253,8 @@ def write(result, out):
         ax[0].plot(np.r_[0, lv["T"]], np.r_[1, lv["Z"]], ls, label=lab)
         ax[1].plot(np.r_[0, lv["tau"]], np.r_[1, lv["H"]], ls, label=lab)
         ax[2].plot(lv["T"], lv["volume_change_pct"], ls, label=lab)
+    for lv in result.get("extra_levels", []):
+        ax[0].plot(np.r_[0, lv["T"]], np.r_[1, lv["Z"]], ":", label=f"MFEM a/{lv['resolution']} slip")
     ax[0].set(xlabel="T = t √(2g/a)", ylabel="Z = x_front / a", xlim=(0, 3.2), title="surge front")
     ax[1].set(xlabel="τ = t √(g/a)", ylabel="H = h / (2a)", title="residual height")
     ax[2].set(xlabel="T", ylabel="volume change (%)", title="alpha-shape volume")
@@ -239,6 +274,9 @@ def main(argv=None):
     ap.add_argument("--levels", type=int, nargs="+", default=None,
                     help="resolutions a/h to run instead of 10 20 40 (e.g. 40 80)")
     ap.add_argument("--no-schemes", action="store_true", help="skip the scheme study at a/20")
+    ap.add_argument("--extra-levels", type=int, nargs="+", default=(),
+                    help="finer resolutions run with slip walls only and reported on their own "
+                         "(e.g. 80: about 4 min)")
     ap.add_argument("--out", default=str(Path(__file__).parent / "results"))
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(message)s")
@@ -246,7 +284,8 @@ def main(argv=None):
     levels = tuple(args.levels) if args.levels else (QUICK if args.quick else FULL)
     res = run(levels, out=args.out,
               scheme_resolution=None if (args.quick or args.no_schemes) else 20,
-              ensemble=None if (args.quick or args.no_ensemble) else ENSEMBLE)
+              ensemble=None if (args.quick or args.no_ensemble) else ENSEMBLE,
+              extra_levels=tuple(args.extra_levels))
     print(markdown(res))
     print(f"wrote {args.out}/dam_break.md, .json, .png")
     return 0
