@@ -628,7 +628,8 @@ class FlowSolver:
         the film's flat elements put 1e4 Pa under the front of the a/20 dam
         break (3.5x the column's own bottom pressure), alternating in sign
         from step to step, which kicked the front nodes by up to 0.7 m/s a
-        step. Returns ``(mask, values)``, ``values`` of shape ``(N,)``.
+        step. Returns ``(mask, values)``, ``values`` of shape ``(N,)``, or ``None``
+        when they are all zero.
         """
         s = self.state
         n = len(s.ids)
@@ -639,12 +640,12 @@ class FlowSolver:
         interior = np.bincount(i, weights=~tess.free_surface[j], minlength=n)
         floor = s.wall_normal @ self._up > 0.5
         film = s.is_wall & floor & (nfl > 0) & (interior == 0)
+        if self.floor_film == "zero" or not film.any():
+            return film, None  # zero Dirichlet values: the solve skips their product
+        dz = np.maximum((s.x[j] - s.x[i]) @ self._up, 0.0)
+        mean_dz = np.bincount(i, weights=dz, minlength=n) / np.maximum(nfl, 1)
         values = np.zeros(n)
-        if self.floor_film == "hydrostatic" and film.any():
-            dz = np.maximum((s.x[j] - s.x[i]) @ self._up, 0.0)
-            mean_dz = np.bincount(i, weights=dz, minlength=n) / np.maximum(nfl, 1)
-            g = float(np.linalg.norm(self._gravity))
-            values[film] = self.fluid.density * g * mean_dz[film]
+        values[film] = self.fluid.density * float(np.linalg.norm(self._gravity)) * mean_dz[film]
         return film, values
 
     def _remove_close(self):

@@ -469,7 +469,10 @@ def test_floor_under_a_one_node_film_gets_the_film_pressure(mode):
     assert np.array_equal(film, touched & s.is_wall)
     assert film.sum() >= 4
     expected = 1000.0 * G * 0.8 * h if mode == "hydrostatic" else 0.0
-    assert np.allclose(values[film], expected, rtol=1e-12, atol=1e-12)
+    if mode == "zero":
+        assert values is None
+    else:
+        assert np.allclose(values[film], expected, rtol=1e-12, atol=1e-12)
     sol.step(1e-4)
     assert np.allclose(sol.state.p[film], expected, rtol=1e-12, atol=1e-12)
 
