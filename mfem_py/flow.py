@@ -55,7 +55,7 @@ from scipy.spatial import cKDTree
 from ._checks import as_points, check_positive
 from .assembly import Assembler, divergence
 from .solvers import solve_dirichlet
-from .tessellation import Tessellation, _edge_det, delaunay_backend
+from .tessellation import Tessellation, _edge_det, delaunay_backend, is_floor
 
 logger = logging.getLogger(__name__)
 
@@ -623,7 +623,8 @@ class FlowSolver:
         neighbours are all free-surface nodes lies under a layer whose top
         is its own fluid nodes. Its pressure is then set, not solved for:
         the hydrostatic pressure ``ρ |g| δ`` of the film, ``δ`` the mean
-        height of those neighbours above it (``floor_film="hydrostatic"``),
+        height of those neighbours above it (each counted once per shared
+        simplex, as in the slip average) (``floor_film="hydrostatic"``),
         or 0 (``"zero"``). Solved for (``None``), the continuity equation of
         the film's flat elements put 1e4 Pa under the front of the a/20 dam
         break (3.5x the column's own bottom pressure), alternating in sign
@@ -638,8 +639,7 @@ class FlowSolver:
         i, j = pairs
         nfl = np.bincount(i, minlength=n)
         interior = np.bincount(i, weights=~tess.free_surface[j], minlength=n)
-        floor = s.wall_normal @ self._up > 0.5
-        film = s.is_wall & floor & (nfl > 0) & (interior == 0)
+        film = s.is_wall & is_floor(s.wall_normal, self._up) & (nfl > 0) & (interior == 0)
         if self.floor_film == "zero" or not film.any():
             return film, None  # zero Dirichlet values: the solve skips their product
         dz = np.maximum((s.x[j] - s.x[i]) @ self._up, 0.0)

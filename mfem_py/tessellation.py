@@ -189,6 +189,11 @@ def _csr_groups(labels, n_groups):
     return ptr, order
 
 
+def is_floor(wall_normal, up):
+    """Mask of nodes whose wall normal lies within 60° of ``up`` (floors; zero normals: no)."""
+    return np.asarray(wall_normal) @ np.asarray(up, float) > 0.5
+
+
 class Tessellation:
     """Extended Delaunay tessellation of a node cloud with an alpha-shape.
 
@@ -649,7 +654,7 @@ class Tessellation:
         wet = self.is_wall[f] & (z[f] <= zf[:, None] + 1e-9 * np.mean(self.element_h))
         m[f[wet]] = True
         if wall_normal is not None:
-            m &= ~(np.asarray(wall_normal) @ up > 0.5)
+            m &= ~is_floor(wall_normal, up)
         return m
 
     @cached_property
