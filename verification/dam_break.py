@@ -73,45 +73,37 @@ def run(resolutions=FULL, noslip=True, T_end=3.0, out=None, scheme_resolution=No
     ``extra_levels``: finer resolutions run with slip walls only after the
     others and reported on their own (the targets stay on ``resolutions``).
     """
-    levels = []
-    for res in resolutions:
-        for wall in (("slip", "noslip") if noslip else ("slip",)):
-            r = run_dam_break(None, resolution=res, T_end=T_end, wall=wall, **solver_options)
-            s = r.summary
-            logger.info("a/%d %-6s: %d steps, CPU %.1f s, lead %.3f trail %.3f rms %.3f, dV %.2f %%",
-                        res, wall, s["steps"], s["cpu_s"], s["front_max_lead"],
-                        s["front_max_trail"], s["front_rms"], s["volume_change_pct_end"])
-            levels.append({"resolution": res, "wall": wall, "h": r.params["h"],
-                           "n_fluid": r.params["n_fluid"], "summary": s,
-                           "T": r.series["T"], "Z": r.series["Z"], "tau": r.series["tau"],
-                           "H": r.series["H"], "volume_change_pct": r.series["volume_change_pct"]})
+    def level(res, wall):
+        r = run_dam_break(None, resolution=res, T_end=T_end, wall=wall, **solver_options)
+        s = r.summary
+        logger.info("a/%d %-6s: %d steps, CPU %.1f s, lead %.3f trail %.3f rms %.3f, dV %.2f %%",
+                    res, wall, s["steps"], s["cpu_s"], s["front_max_lead"],
+                    s["front_max_trail"], s["front_rms"], s["volume_change_pct_end"])
+        return {"resolution": res, "wall": wall, "h": r.params["h"],
+                "n_fluid": r.params["n_fluid"], "summary": s,
+                "T": r.series["T"], "Z": r.series["Z"], "tau": r.series["tau"],
+                "H": r.series["H"], "volume_change_pct": r.series["volume_change_pct"]}
+
+    levels = [level(res, wall) for res in resolutions
+              for wall in (("slip", "noslip") if noslip else ("slip",))]
     slip = [lv for lv in levels if lv["wall"] == "slip"]
-    conv = None
+    extra = [level(res, "slip") for res in extra_levels]
     Te, _ = load_martin_moyce_front()
     Te = Te[(Te > 0) & (Te <= T_end)]
 
     def max_dz(fine_T, fine_Z, coarse):
         return float(np.max(np.abs(np.interp(Te, np.r_[0, fine_T], np.r_[1, fine_Z]) -
                                    np.interp(Te, np.r_[0, coarse["T"]], np.r_[1, coarse["Z"]]))))
-    if len(slip) >= 2:
-        c, f = slip[-2], slip[-1]
-        dz = max_dz(f["T"], f["Z"], c)
-        tol = max(0.05, 2 * c["h"] / 0.146)
-        conv = {"coarse": c["resolution"], "fine": f["resolution"],
-                "max_dZ": dz, "tolerance": tol, "converged": bool(dz <= tol)}
-    extra = []
-    for res in extra_levels:
-        r = run_dam_break(None, resolution=res, T_end=T_end, **solver_options)
-        s = {k: v for k, v in r.summary.items() if k != "timings"}
-        logger.info("extra a/%d: %d steps, CPU %.1f s, lead %.3f", res, s["steps"], s["cpu_s"],
-                    s["front_max_lead"])
-        extra.append({"resolution": res, "wall": "slip", "h": r.params["h"],
-                      "n_fluid": r.params["n_fluid"], "summary": s,
-                      "T": r.series["T"], "Z": r.series["Z"]})
-    chain = slip + extra  # every consecutive pair of slip levels
-    pairs = [{"coarse": c["resolution"], "fine": f["resolution"],
-              "max_dZ": max_dz(f["T"], f["Z"], c), "tolerance": max(0.05, 2 * c["h"] / 0.146)}
-             for c, f in zip(chain[:-1], chain[1:])]
+
+    def pair(c, f):
+        # tolerance max(0.05, 2 h_coarse / a), with h = a / resolution
+        dz, tol = max_dz(f["T"], f["Z"], c), max(0.05, 2.0 / c["resolution"])
+        return {"coarse": c["resolution"], "fine": f["resolution"], "max_dZ": dz,
+                "tolerance": tol, "converged": bool(dz <= tol)}
+    # the target: the two finest levels of ``resolutions``; and every consecutive pair
+    conv = pair(slip[-2], slip[-1]) if len(slip) >= 2 else None
+    chain = slip + extra
+    pairs = [pair(c, f) for c, f in zip(chain[:-1], chain[1:])]
     schemes = []
     if scheme_resolution:
         from mfem_py.flow import FlowError
