@@ -211,8 +211,9 @@ def run_dam_break(out=None, resolution=20, t_end=None, T_end=3.0, column_width=0
               "column_height": column_height, "tank_width": tank_width, "t_end": t_end,
               "n_fluid": int(state.fluid.sum()), "n_wall": int(state.is_wall.sum()),
               "density": fluid.density, "viscosity": fluid.viscosity, "gravity": list(fluid.gravity),
-              "probe_heights": list(probe_heights), "alpha": solver.alpha, "theta": solver.theta,
-              "stabilization": solver.stabilization, "cfl": solver.cfl, "dt_max": solver.dt_max,
+              "probe_heights": list(probe_heights),
+              **{k: getattr(solver.config, k) for k in ("alpha", "theta", "stabilization", "cfl",
+                                                        "dt_max")},
               "wall": solver.wall, "versions": package_versions(),
               "command": " ".join(sys.argv)}
     cols = ["step", "t", "dt", "T", "Z", "tau", "H", "volume", "volume_change_pct",
@@ -236,8 +237,8 @@ def run_dam_break(out=None, resolution=20, t_end=None, T_end=3.0, column_width=0
                      ("kinetic_energy", rec.kinetic_energy),
                      ("potential_energy", rec.potential_energy), ("max_speed", rec.max_speed),
                      ("n_fluid", rec.n_fluid), ("cg_iterations", rec.cg_iterations),
-                     ("halvings", rec.halvings), ("removed", sol.removed_total),
-                     ("wall_corrections", sol.wall_corrections)):
+                     ("halvings", rec.halvings), ("removed", sol.counters.removed),
+                     ("wall_corrections", sol.counters.wall_corrections)):
             series[c].append(v)
         pv = probe_values(s.x, s.p, probes, 2 * h)
         pro["t"].append(sol.t)
@@ -253,7 +254,7 @@ def run_dam_break(out=None, resolution=20, t_end=None, T_end=3.0, column_width=0
         if vtu is None and (out is None or not write_images):
             return
         s = sol.state
-        tess = getattr(sol, "last_tessellation", None)
+        tess = sol.tessellation
         if tess is None or len(tess.points) != len(s.x):
             tess = sol.tessellate()
         if vtu is not None:
@@ -287,8 +288,8 @@ def run_dam_break(out=None, resolution=20, t_end=None, T_end=3.0, column_width=0
     summary = {"steps": solver.step_count, "t": solver.t, "wall_s": wall, "cpu_s": cpu,
                "volume_change_pct_end": float(arr["volume_change_pct"][-1]) if len(arr["t"]) else 0.0,
                "max_abs_volume_change_pct": float(np.max(np.abs(arr["volume_change_pct"]), initial=0)),
-               "removed_nodes": solver.removed_total, "wall_corrections": solver.wall_corrections,
-               "merged_nodes": solver.merged_total, "timings": dict(solver.timings),
+               "removed_nodes": solver.counters.removed, "wall_corrections": solver.counters.wall_corrections,
+               "merged_nodes": solver.counters.merged, "timings": dict(solver.timings),
                "error": None if error is None else str(error)}
     if len(arr["t"]):
         summary.update(compare_with_experiment(np.r_[0.0, arr["T"]], np.r_[1.0, arr["Z"]],

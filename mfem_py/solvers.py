@@ -1,12 +1,14 @@
-"""Symmetric Dirichlet elimination and PyAMG-preconditioned conjugate gradients.
+"""Dirichlet condensation and the linear solvers of the pressure systems.
 
-The system handed to CG must stay symmetric positive definite, so Dirichlet
-nodes are condensed out (``K_II x_I = b_I - K_ID x_D``) rather than enforced
-by row replacement (scikit-fem's ``enforce`` breaks symmetry). Nodes with an
-empty row (in no element) are fixed too, at 0 unless a value is given.
-
-The AMG hierarchy is rebuilt every call: measured in the notes, a hierarchy
-lagged by one re-tessellation stalls CG.
+:class:`Condensation` eliminates Dirichlet values symmetrically
+(``K_II x_I = b_I - K_ID x_D``), so the system handed to CG stays symmetric
+positive definite (scikit-fem's ``enforce`` breaks symmetry); nodes with an
+empty row (in no element) are fixed too, at 0 unless given a value. A
+:class:`LinearSolver` (``setup(A, preconditioner_matrix)``, ``solve(b, x0)``)
+then solves the condensed system: :class:`AMGCG` (PyAMG-preconditioned CG,
+the hierarchy rebuilt at every setup) or :class:`DirectSolver`.
+:func:`linear_solver` turns a strategy (``"name"``, ``("name", options)`` or
+an instance) into one, as PyAMG does for its own strategies.
 """
 from __future__ import annotations
 
@@ -18,11 +20,13 @@ import numpy as np
 import pyamg
 import scipy.sparse as sp
 
-from ._checks import check_indices
+from ._checks import check_indices, check_positive
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["SolveInfo", "amg_solver", "pcg", "solve_dirichlet"]
+__all__ = ["SolveInfo", "amg_solver", "pcg", "Condensation", "LinearSolver", "AMGCG",
+           "DirectSolver", "AMG_METHODS", "LINEAR_SOLVERS", "linear_solver",
+           "default_pressure_solver", "solve_dirichlet"]
 
 
 @dataclass
@@ -248,7 +252,7 @@ def pcg(A, b, x0=None, M=None, rtol=1e-10, maxiter=1000):
 
 def _principal_submatrix(A, keep):
     """``A[keep][:, keep]`` of a CSR matrix in one pass over its entries (boolean
-    ``keep``); scipy's two fancy-indexing passes took twice as long."""
+    ``keep``); scipy's two fancy-indexing passes take twice as long."""
     n = A.shape[0]
     rows = np.repeat(np.arange(n), np.diff(A.indptr))
     sel = keep[rows] & keep[A.indices]
@@ -258,10 +262,263 @@ def _principal_submatrix(A, keep):
     return sp.csr_matrix((A.data[sel], new[A.indices[sel]], indptr), shape=(m, m))
 
 
+class Condensation:
+    """Symmetric elimination of Dirichlet values from ``A x = b``: the one owner of it.
+
+    ``x_D = values`` on the Dirichlet nodes, and rows of ``A`` with a zero
+    diagonal (nodes in no element) are fixed at 0 unless given a value. The
+    remaining system ``A_II x_I = b_I − A_ID x_D`` stays symmetric positive
+    definite, which row replacement (scikit-fem's ``enforce``) would not.
+
+    Parameters
+    ----------
+    A : sparse matrix, shape (N, N)
+    dirichlet : array_like of int or bool mask, optional
+    values : float or ndarray
+        Scalar, ``(len(dirichlet),)`` or ``(N,)``.
+    """
+
+    def __init__(self, A, dirichlet=None, values=0.0):
+        self.A = A = sp.csr_matrix(A)
+        n = A.shape[0]
+        if A.shape != (n, n):
+            raise ValueError(f"the matrix must be square, got {A.shape}")
+        D = check_indices([] if dirichlet is None else dirichlet, n, "dirichlet nodes")
+        x = np.zeros(n)
+        vals = np.asarray(values, dtype=float)
+        if vals.ndim == 0 or vals.shape == (D.size,):
+            x[D] = vals
+        elif vals.shape == (n,):
+            x[D] = vals[D]
+        else:
+            raise ValueError(f"Dirichlet values must be scalar, ({D.size},) or ({n},), got "
+                             f"{vals.shape}")
+        if not np.all(np.isfinite(x)):
+            raise ValueError("Dirichlet values contain NaN/inf")
+        fixed = np.zeros(n, bool)
+        fixed[D] = True
+        empty = (A.diagonal() == 0) & ~fixed
+        if empty.any():
+            logger.debug("solve: %d empty rows fixed at 0", int(empty.sum()))
+        #: Boolean mask of the eliminated nodes (Dirichlet and empty rows).
+        self.fixed = fixed | empty
+        #: Indices of the unknowns.
+        self.free = np.flatnonzero(~self.fixed)
+        self._x = x
+        self._matrix = None
+
+    @property
+    def matrix(self):
+        """The condensed matrix ``A_II`` (CSR), built once."""
+        if self._matrix is None:
+            self._matrix = _principal_submatrix(self.A, ~self.fixed)
+        return self._matrix
+
+    def condense(self, M):
+        """``M_II`` of another ``(N, N)`` matrix (e.g. a cheaper preconditioner matrix)."""
+        return _principal_submatrix(sp.csr_matrix(M), ~self.fixed)
+
+    def rhs(self, b):
+        """``b_I − A_ID x_D``; the product is skipped when the values are all 0."""
+        b = np.asarray(b, dtype=float)
+        if b.shape != (self.A.shape[0],):
+            raise ValueError(f"shape mismatch: A {self.A.shape}, b {b.shape}")
+        if not np.all(np.isfinite(b)):
+            raise ValueError("right-hand side contains NaN/inf")
+        r = b[self.free]
+        if np.any(self._x[self.fixed] != 0):
+            r = r - self.A[self.free][:, self.fixed] @ self._x[self.fixed]
+        return r
+
+    def expand(self, x_free):
+        """The full solution: ``x_free`` on the unknowns, the fixed values elsewhere."""
+        x = self._x.copy()
+        x[self.free] = x_free
+        return x
+
+
+class LinearSolver:
+    """Interface of a solver for the condensed SPD systems (the pressure solve).
+
+    ``setup(A, preconditioner_matrix=None)`` prepares for one matrix (the
+    preconditioner may be built from a cheaper spectrally equivalent
+    matrix); ``solve(b, x0=None)`` returns ``(x, SolveInfo)`` and may be
+    called for several right-hand sides after one setup. Implementations:
+    :class:`AMGCG` (PyAMG-preconditioned CG) and :class:`DirectSolver`
+    (scipy's ``splu``); a PETSc/hypre solver plugs in the same way.
+    """
+
+    name = "linear solver"
+
+    def setup(self, A, preconditioner_matrix=None):  # pragma: no cover (interface)
+        raise NotImplementedError
+
+    def solve(self, b, x0=None):  # pragma: no cover (interface)
+        raise NotImplementedError
+
+
+#: AMG flavours of :class:`AMGCG`: PyAMG's Ruge–Stüben and smoothed
+#: aggregation, and the lean two-level unsmoothed aggregation (the hierarchy
+#: of ``smoothed_aggregation_solver(smooth=None, max_levels=2,
+#: coarse_solver="splu")`` built from PyAMG's kernels).
+AMG_METHODS = ("rs", "sa", "two-level")
+
+
+class AMGCG(LinearSolver):
+    """CG preconditioned by one AMG V-cycle, the hierarchy rebuilt at every setup.
+
+    A hierarchy lagged by one re-tessellation stalls CG, so every setup
+    builds it anew.
+
+    Parameters
+    ----------
+    amg : {"rs", "sa", "two-level"}
+        AMG flavour (:data:`AMG_METHODS`).
+    options : dict, optional
+        Keyword arguments of ``pyamg.ruge_stuben_solver`` /
+        ``smoothed_aggregation_solver`` (ignored by ``"two-level"``).
+    smoothing : {"symmetric", "split"}
+        Gauss–Seidel sweeps of the lean V-cycle: a symmetric pair before and
+        after the coarse correction, or one forward sweep before and one
+        backward sweep after (half the smoothing work, still symmetric).
+    rtol : float
+        Relative residual tolerance ``|b − A x| < rtol |b|``.
+    maxiter : int
+    """
+
+    def __init__(self, amg="rs", options=None, smoothing="symmetric", rtol=1e-10, maxiter=1000):
+        if amg not in AMG_METHODS:
+            raise ValueError(f"unknown AMG method {amg!r}; use one of {AMG_METHODS}")
+        if smoothing not in ("symmetric", "split"):
+            raise ValueError(f"smoothing must be 'symmetric' or 'split', got {smoothing!r}")
+        check_positive(rtol, "rtol")
+        if int(maxiter) < 1:
+            raise ValueError(f"maxiter must be >= 1, got {maxiter}")
+        self.amg, self.options, self.smoothing = amg, dict(options or {}), smoothing
+        self.rtol, self.maxiter = float(rtol), int(maxiter)
+        self.name = amg
+        self.setup_time = 0.0
+        self._A = self._M = None
+
+    def setup(self, A, preconditioner_matrix=None):
+        """Build the hierarchy of ``preconditioner_matrix`` (default ``A``) for CG on ``A``."""
+        t0 = time.perf_counter()
+        self._A = sp.csr_matrix(A)
+        P = self._A if preconditioner_matrix is None else sp.csr_matrix(preconditioner_matrix)
+        ml = None
+        if self._A.shape[0] == 0:
+            self._M = None
+        else:
+            if self.amg == "two-level":
+                ml = _two_level_aggregation(sp.csr_matrix(P, dtype=float), self.smoothing)
+            if ml is None:
+                method, opts = ("sa", _TWO_LEVEL_UA) if self.amg == "two-level" else \
+                    (self.amg, self.options)
+                ml = _preconditioner(amg_solver(P, method, opts), opts, self.smoothing)
+            self._M = ml
+        self.setup_time = time.perf_counter() - t0
+        return self
+
+    def solve(self, b, x0=None):
+        """CG on the set-up matrix from ``x0`` (default 0); returns ``(x, SolveInfo)``."""
+        if self._A is None:
+            raise RuntimeError("AMGCG.solve called before setup")
+        t0 = time.perf_counter()
+        n = self._A.shape[0]
+        bnorm = np.linalg.norm(b)
+        if n == 0 or bnorm == 0.0:
+            return np.zeros(n), SolveInfo(0, 0.0, True, n, self.setup_time, 0.0, self.name)
+        x, its, converged = pcg(self._A, b, x0=x0, M=self._M, rtol=self.rtol,
+                                maxiter=self.maxiter)
+        res = float(np.linalg.norm(b - self._A @ x) / bnorm)
+        info = SolveInfo(its, res, converged, n, self.setup_time, time.perf_counter() - t0,
+                         self.name)
+        if not converged:
+            logger.warning("CG did not converge: %d iterations, relative residual %.2e", its, res)
+        else:
+            logger.debug("CG: %d iterations, residual %.2e", its, res)
+        return x, info
+
+
+class DirectSolver(LinearSolver):
+    """Sparse LU (``scipy.sparse.linalg.splu``): exact to round-off, for checks and small runs."""
+
+    name = "direct"
+
+    def __init__(self):
+        self.setup_time = 0.0
+        self._lu = self._A = None
+
+    def setup(self, A, preconditioner_matrix=None):
+        """Factorise ``A`` (``preconditioner_matrix`` is not used)."""
+        from scipy.sparse.linalg import splu
+        t0 = time.perf_counter()
+        self._A = sp.csc_matrix(A)
+        self._lu = splu(self._A) if self._A.shape[0] else None
+        self.setup_time = time.perf_counter() - t0
+        return self
+
+    def solve(self, b, x0=None):
+        """``A⁻¹ b``; returns ``(x, SolveInfo)`` with 0 iterations."""
+        if self._A is None:
+            raise RuntimeError("DirectSolver.solve called before setup")
+        t0 = time.perf_counter()
+        n = self._A.shape[0]
+        if n == 0:
+            return np.zeros(0), SolveInfo(0, 0.0, True, 0, self.setup_time, 0.0, self.name)
+        x = self._lu.solve(np.asarray(b, float))
+        bnorm = np.linalg.norm(b)
+        res = float(np.linalg.norm(b - self._A @ x) / bnorm) if bnorm > 0 else 0.0
+        return x, SolveInfo(0, res, True, n, self.setup_time, time.perf_counter() - t0,
+                            self.name)
+
+
+def default_pressure_solver(dim, rtol=1e-6):
+    """The flow's pressure solver: two-level unsmoothed aggregation in 2-D, Ruge–Stüben in 3-D.
+
+    Unsmoothed aggregation keeps about the same CG iteration count at every
+    2-D size as a two-level method (it degrades with each further level) and
+    its setup is the cheapest; in 3-D its coarse direct solve would fill in,
+    so Ruge–Stüben with a direct solve below 500 unknowns is used there.
+    ``rtol`` is relative to the right-hand side of the pressure increment.
+    """
+    if dim == 2:
+        return AMGCG("two-level", smoothing="split", rtol=rtol)
+    return AMGCG("rs", {"max_coarse": 500, "coarse_solver": "splu"}, rtol=rtol)
+
+
+#: Named linear solvers for :func:`linear_solver`.
+LINEAR_SOLVERS = {"amg": AMGCG, "direct": DirectSolver}
+
+
+def linear_solver(spec=None, **defaults):
+    """A :class:`LinearSolver` from a strategy: an instance, ``"name"`` or ``("name", options)``.
+
+    Names are the keys of :data:`LINEAR_SOLVERS` (``"amg"``: :class:`AMGCG`,
+    ``"direct"``: :class:`DirectSolver`); ``defaults`` are keyword arguments
+    that ``options`` override (``None``: ``"amg"`` with ``defaults``).
+
+    >>> linear_solver(("amg", {"amg": "sa", "rtol": 1e-8})).amg
+    'sa'
+    """
+    if isinstance(spec, LinearSolver):
+        return spec
+    if spec is None:
+        spec = "amg"
+    name, opts = (spec, {}) if isinstance(spec, str) else tuple(spec)
+    if name not in LINEAR_SOLVERS:
+        raise ValueError(f"unknown linear solver {name!r}; use one of {sorted(LINEAR_SOLVERS)} "
+                         f"or a LinearSolver instance")
+    cls = LINEAR_SOLVERS[name]
+    if cls is DirectSolver:
+        return cls(**dict(opts))
+    return cls(**{**defaults, **dict(opts)})
+
+
 def solve_dirichlet(A, b, dirichlet=None, values=0.0, x0=None, method="rs", rtol=1e-10,
-                    maxiter=1000, cache=None, amg_options=None, amg_matrix=None,
-                    smoothing="symmetric"):
-    """Solve ``A x = b`` with ``x = values`` on the Dirichlet nodes, by AMG-preconditioned CG.
+                    maxiter=1000, amg_options=None, amg_matrix=None, smoothing="symmetric",
+                    solver=None):
+    """Solve ``A x = b`` with ``x = values`` on the Dirichlet nodes (condensed, then solved).
 
     Parameters
     ----------
@@ -274,95 +531,39 @@ def solve_dirichlet(A, b, dirichlet=None, values=0.0, x0=None, method="rs", rtol
         Dirichlet values: scalar, ``(len(dirichlet),)`` or ``(N,)``.
     x0 : ndarray, shape (N,), optional
         Initial guess (warm start).
-    method : {"rs", "sa"}
-        AMG flavour, see :func:`amg_solver`.
+    method : {"rs", "sa", "two-level"}
+        AMG flavour of the default solver, see :class:`AMGCG`.
     rtol : float
         Relative residual tolerance of CG.
     maxiter : int
-    cache : dict, optional
-        Pass the same (initially empty) dict to repeated solves with the same
-        ``A``, Dirichlet nodes and method but new right-hand sides (e.g. the
-        time-step halvings of one flow step): the condensed matrix and the AMG
-        hierarchy are built once. ``setup_time`` is then 0 for the reuses.
     amg_options : dict, optional
-        Passed to :func:`amg_solver`.
+        PyAMG options of the default solver.
     amg_matrix : sparse matrix, shape (N, N), optional
-        Build the AMG hierarchy of this matrix (condensed alike) instead of
-        ``A``'s: any SPD matrix spectrally equivalent to ``A`` with fewer
-        nonzeros preconditions CG as well at a cheaper setup (the flow solver
-        passes the plain ``K`` for its stabilised pressure matrix).
+        Build the preconditioner from this matrix (condensed alike) instead of
+        ``A``: any SPD matrix spectrally equivalent to ``A`` with fewer
+        nonzeros preconditions CG as well at a cheaper setup.
     smoothing : {"symmetric", "split"}
-        Gauss–Seidel sweeps of the V-cycle (see :class:`_VCycle`):
-        PyAMG's symmetric pair before and after the coarse correction, or
-        one forward sweep before and one backward sweep after.
+    solver : LinearSolver or str or tuple, optional
+        Solver strategy (:func:`linear_solver`); overrides ``method``,
+        ``rtol``, ``maxiter``, ``amg_options`` and ``smoothing``.
 
     Returns
     -------
     x : ndarray, shape (N,)
     info : SolveInfo
     """
-    A_in = A  # the caller's object identifies the matrix for ``cache``
-    A = sp.csr_matrix(A)
-    n = A.shape[0]
-    b = np.asarray(b, dtype=float)
-    if A.shape != (n, n) or b.shape != (n,):
-        raise ValueError(f"shape mismatch: A {A.shape}, b {b.shape}")
-    if not np.all(np.isfinite(b)):
-        raise ValueError("right-hand side contains NaN/inf")
-    D = check_indices([] if dirichlet is None else dirichlet, n, "dirichlet nodes")
-    x = np.zeros(n)
-    vals = np.asarray(values, dtype=float)
-    if vals.ndim == 0:
-        x[D] = vals
-    elif vals.shape == (D.size,):
-        x[D] = vals
-    elif vals.shape == (n,):
-        x[D] = vals[D]
-    else:
-        raise ValueError(f"Dirichlet values must be scalar, ({D.size},) or ({n},), got {vals.shape}")
-    fixed = np.zeros(n, bool)
-    fixed[D] = True
-    empty = (A.diagonal() == 0) & ~fixed
-    if empty.any():
-        logger.debug("solve: %d empty rows fixed at 0", int(empty.sum()))
-    fixed |= empty
-    I = np.flatnonzero(~fixed)
-    if I.size == 0:
-        return x, SolveInfo(0, 0.0, True, 0, 0.0, 0.0, method)
-    key = (id(A_in), id(amg_matrix), method, repr(sorted((amg_options or {}).items())),
-           smoothing, fixed.tobytes())
-    if cache is not None and cache.get("key") == key:
-        AII, ml = cache["AII"], cache["ml"]
-        t0 = t1 = time.perf_counter()
-    else:
-        AII = _principal_submatrix(A, ~fixed)
-        t0 = time.perf_counter()
-        P = AII if amg_matrix is None else _principal_submatrix(sp.csr_matrix(amg_matrix),
-                                                                 ~fixed)
-        ml = None
+    cond = Condensation(A, dirichlet, values)
+    rhs = cond.rhs(b)
+    if solver is None:
         if method == "sa" and amg_options == _TWO_LEVEL_UA:
-            ml = _two_level_aggregation(sp.csr_matrix(P, dtype=float), smoothing)
-        if ml is None:
-            ml = _preconditioner(amg_solver(P, method, amg_options), amg_options, smoothing)
-        if cache is not None:
-            # keep A_in and amg_matrix alive so that their ids stay valid keys
-            cache.update(key=key, AII=AII, ml=ml, A=A_in, P=amg_matrix)
-        t1 = time.perf_counter()
-    rhs = b[I]
-    if np.any(x[fixed] != 0):  # the flow's Dirichlet values are 0: no A_IF needed
-        rhs = rhs - A[I][:, fixed] @ x[fixed]
-    guess = None if x0 is None else np.asarray(x0, dtype=float)[I]
-    bnorm = np.linalg.norm(rhs)
-    if bnorm == 0.0:
-        x[I] = 0.0
-        return x, SolveInfo(0, 0.0, True, I.size, t1 - t0, 0.0, method)
-    xI, its, converged = pcg(AII, rhs, x0=guess, M=ml, rtol=rtol, maxiter=maxiter)
-    t2 = time.perf_counter()
-    res = float(np.linalg.norm(rhs - AII @ xI) / bnorm)
-    info = SolveInfo(its, res, converged, I.size, t1 - t0, t2 - t1, method)
-    if not converged:
-        logger.warning("CG did not converge: %d iterations, relative residual %.2e", its, res)
+            method, amg_options = "two-level", None
+        solver = AMGCG(method, amg_options, smoothing, rtol, maxiter)
     else:
-        logger.debug("CG: %d iterations, residual %.2e", its, res)
-    x[I] = xI
-    return x, info
+        solver = linear_solver(solver)
+    if cond.free.size == 0:
+        return cond.expand(np.zeros(0)), SolveInfo(0, 0.0, True, 0, 0.0, 0.0, solver.name)
+    P = None if amg_matrix is None else cond.condense(amg_matrix)
+    solver.setup(cond.matrix, P)
+    guess = None if x0 is None else np.asarray(x0, dtype=float)[cond.free]
+    x, info = solver.solve(rhs, guess)
+    return cond.expand(x), info

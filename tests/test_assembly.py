@@ -114,7 +114,7 @@ def test_load_requires_callable_and_integrates_polynomials():
 @pytest.mark.parametrize("dim", [2, 3])
 def test_flow_operators_equal_separate_assembly(dim):
     # a jittered lattice with a merged block: simplices and polytopes, flow orders
-    from mfem_py.flow import _FLOW_ORDERS, _FLOW_SIMPLEX_ORDERS
+    from mfem_py.flow.solver import _FLOW_ORDERS, _FLOW_SIMPLEX_ORDERS
     rng = np.random.default_rng(7)
     n = (6, 5) if dim == 2 else (4, 3, 3)
     p = lattice(np.zeros(dim), np.array(n, float), 1.0)

@@ -7,6 +7,8 @@ import pytest
 from mfem_py.cases import dam_break_state, tank_state
 from mfem_py.flow import (FlowError, FlowSolver, FluidProperties, ParticleState,
                           pressure_stabilization)
+from mfem_py.flow.boundary import floor_film, inversion_counter, wall_averager, wall_fluid_pairs
+from mfem_py.flow.nodes import insertion_sites, inserted_state
 from mfem_py.geometry import jitter
 from mfem_py.tessellation import Tessellation
 
@@ -120,9 +122,11 @@ def test_incurable_inversion_stops_with_error():
     fl = np.flatnonzero(state.fluid)
     k = fl[np.argmin(np.linalg.norm(state.x[fl] - (0.1, 0.075), axis=1))]
     v[k] = (40.0, 0.0)
+    v[fl[np.argmin(np.linalg.norm(state.x[fl] - (0.125, 0.075), axis=1))]] = (-40.0, 0.0)
     state.v = v
-    sol = FlowSolver(state, FluidProperties(), 0.025, domain=domain, wall_top=0.15, cfl=50.0,
-                     dt_max=1e-2, max_halvings=1)
+    # two neighbours that swap places within one CFL step (C = 1): no halving allowed
+    sol = FlowSolver(state, FluidProperties(), 0.025, domain=domain, wall_top=0.15, cfl=1.0,
+                     dt_max=1e-2, max_halvings=0)
     with pytest.raises(FlowError, match="invert at step 1"):
         sol.step()
 
@@ -166,7 +170,7 @@ def test_near_coincident_nodes_found_by_the_tessellation_are_merged(caplog):
     with caplog.at_level(logging.INFO, logger="mfem_py.flow"):
         rec = sol.step(1e-4)
     assert rec.merged == 1 and len(sol.state.ids) == len(st.ids) - 1
-    assert sol.last_tessellation.min_edge > 0.5 * 0.01
+    assert sol.tessellation.min_edge > 0.5 * 0.01
     assert "merged 1 coincident" in caplog.text
 
 
@@ -181,7 +185,7 @@ def test_nodes_leaving_the_tank_are_removed_and_counted():
     sol = FlowSolver(st, FluidProperties(), h, domain=domain, wall_top=1.5 * H)
     sol.set_initial_pressure()
     sol.run(0.003)
-    assert sol.removed_total == 1
+    assert sol.counters.removed == 1
     assert len(sol.state.ids) == len(st.ids) - 1
 
 
@@ -190,6 +194,7 @@ def test_nodes_leaving_the_tank_are_removed_and_counted():
     (dict(density=0.0), "density"),
     (dict(viscosity=-1e-3), "viscosity"),
     (dict(gravity=(0.0, np.nan)), "gravity"),
+    (dict(gravity=(0.0, 0.0)), "gravity must be non-zero"),
 ])
 def test_bad_fluid_properties(kw, match):
     with pytest.raises(ValueError, match=match):
@@ -203,13 +208,28 @@ def test_bad_fluid_properties(kw, match):
     (dict(wall="sticky"), "wall"),
     (dict(alpha=0.0), "alpha"),
     (dict(delaunay="cgal"), "delaunay backend"),
-    (dict(insert_at="middle"), "insert_at"),
+    (dict(cfl=1.5), "cfl"),
+    (dict(stabilization=-1.0), "stabilization"),
+    (dict(stabilization=np.nan), "stabilization"),
+    (dict(max_halvings=-1), "max_halvings"),
+    (dict(dt_min=-1.0), "dt_min"),
+    (dict(insert_every=0), "insert_every"),
+    (dict(pressure_solver="petsc"), "unknown linear solver"),
 ])
 def test_bad_solver_parameters(kw, match):
     state, domain = _tank()
     args = dict(h=0.01, domain=domain)
     args.update(kw)
     with pytest.raises(ValueError, match=match):
+        FlowSolver(state, FluidProperties(), **args)
+
+
+@pytest.mark.parametrize("kw", [dict(cfl="0.2"), dict(h="0.01"), dict(insert_every=1.5)])
+def test_solver_parameters_of_the_wrong_type(kw):
+    state, domain = _tank()
+    args = dict(h=0.01, domain=domain)
+    args.update(kw)
+    with pytest.raises(TypeError, match=next(iter(kw))):
         FlowSolver(state, FluidProperties(), **args)
 
 
@@ -247,9 +267,9 @@ def test_node_removal_merges_close_fluid_pairs_and_drops_fluid_next_to_walls():
     st.v[a], st.v[b] = (0.1, 0.0), (0.3, 0.0)
     sol = FlowSolver(st, FluidProperties(), 0.01, domain=domain, wall_top=0.15, remove_gamma=0.3,
                      insert_omega=None)
-    n = sol._remove_close()
-    assert n == 2 and sol.node_removals == 2
-    s = sol.state
+    from mfem_py.flow.nodes import remove_close
+    s, n = remove_close(sol.state, 0.3 * 0.01)
+    assert n == 2
     k = np.flatnonzero(s.ids == st.ids[a])[0]
     assert np.allclose(s.x[k], 0.5 * (x[a] + x[b])) and np.allclose(s.v[k], (0.2, 0.0))
     assert st.ids[b] not in s.ids and st.ids[-1] not in s.ids
@@ -319,7 +339,7 @@ def test_node_insertion_sites_interpolate_linear_fields_exactly():
     state, domain = _holed_tank()
     sol = FlowSolver(state, FluidProperties(), 0.01, domain=domain, wall_top=0.15)
     tess = sol.tessellate()
-    sites = sol._insertion_sites(tess)
+    sites = insertion_sites(tess, state.is_wall, 0.01 ** 2)
     assert sites is not None
     xc, groups = sites
     assert np.all(np.abs(xc[:, 1] - 0.05) <= 0.01) and np.all(np.abs(xc[:, 0] - 0.1) <= 0.02)
@@ -327,25 +347,23 @@ def test_node_insertion_sites_interpolate_linear_fields_exactly():
     v = state.x @ A.T + (1.0, -2.0)
     p = 7.0 + 3.0 * state.x[:, 0] - 4.0 * state.x[:, 1]
     dt = 1e-3
-    xn, vn, pn = sol._inserted_state(sites, v, p, dt)
+    xn, vn, pn = inserted_state(sites, v, p, dt)
     v_exact = xc @ A.T + (1.0, -2.0)
     assert np.allclose(vn, v_exact, atol=1e-12)
     assert np.allclose(pn, 7.0 + 3.0 * xc[:, 0] - 4.0 * xc[:, 1], atol=1e-12)
     assert np.allclose(xn, xc + dt * v_exact, atol=1e-15)
 
 
-@pytest.mark.parametrize("insert_at", ["end", "start"])
-def test_node_insertion_fills_the_hole(insert_at):
+def test_node_insertion_fills_the_hole():
     state, domain = _holed_tank()
     n0 = len(state.ids)
-    sol = FlowSolver(state, FluidProperties(), 0.01, domain=domain, wall_top=0.15,
-                     insert_at=insert_at)
+    sol = FlowSolver(state, FluidProperties(), 0.01, domain=domain, wall_top=0.15)
     sol.set_initial_pressure()
     rec = sol.step()
-    k = sol.node_insertions
+    k = sol.counters.inserted
     assert k >= 1 and len(sol.state.ids) == n0 + k and rec.n_nodes == n0 + k
-    # "start": the new nodes were tessellated and solved in this step already
-    assert (len(sol.last_tessellation.points) == n0 + k) == (insert_at == "start")
+    # the new nodes join at the end of the step: this step's tessellation is without them
+    assert len(sol.tessellation.points) == n0
     assert len(np.unique(sol.state.ids)) == len(sol.state.ids)
     new = sol.state.ids > state.ids.max()
     assert new.sum() == k and not sol.state.is_wall[new].any()
@@ -353,8 +371,8 @@ def test_node_insertion_fills_the_hole(insert_at):
     # is refilled within a few steps, never over-filled, and insertion stops
     for _ in range(4):
         sol.step()
-    assert 1 <= sol.node_insertions <= 3
-    assert sol._insertion_sites(sol.tessellate()) is None
+    assert 1 <= sol.counters.inserted <= 3
+    assert insertion_sites(sol.tessellate(), sol.state.is_wall, 0.01 ** 2) is None
 
 
 def test_wall_averager_is_the_mean_over_fluid_neighbours_per_shared_simplex():
@@ -363,7 +381,7 @@ def test_wall_averager_is_the_mean_over_fluid_neighbours_per_shared_simplex():
     tess = sol.tessellate()
     rng = np.random.default_rng(12)
     v = rng.standard_normal(state.x.shape)
-    got = sol._wall_averager(sol._wall_fluid_pairs(tess))(v)
+    got = wall_averager(wall_fluid_pairs(tess, state.is_wall), state.is_wall)(v)
     # reference: loop over kept simplices
     w = state.is_wall
     acc = np.zeros_like(v)
@@ -383,7 +401,7 @@ def test_inversion_check_counts_sound_elements_only():
     state, domain = _tank(h=0.025)
     sol = FlowSolver(state, FluidProperties(), 0.025, domain=domain, wall_top=0.15)
     tess = sol.tessellate()
-    count = sol._inversion_check(tess)
+    count = inversion_counter(tess, state.is_wall, 0.025, 0.01)
     disp = np.zeros_like(state.x)
     assert count(disp) == 0
     # a uniform translation of the fluid inverts nothing
@@ -460,8 +478,9 @@ def test_floor_under_a_one_node_film_gets_the_film_pressure(mode):
     h = 0.01
     sol = FlowSolver(_film_state(h), FluidProperties(), h, floor_film=mode)
     tess = sol.tessellate()
-    film, values = sol._floor_film(tess, sol._wall_fluid_pairs(tess))
     s = sol.state
+    film, values = floor_film(tess, wall_fluid_pairs(tess, s.is_wall), s, (0.0, 1.0), 1000.0 * G,
+                              mode)
     # the floor nodes that share a kept triangle with the film, and only they
     touched = np.zeros(len(s.ids), bool)
     simp = tess.simplices[tess.kept_simplices]
@@ -482,7 +501,8 @@ def test_floor_under_deep_fluid_is_not_film():
     state, domain = _tank()
     sol = FlowSolver(state, FluidProperties(), 0.01, domain=domain, wall_top=0.15)
     tess = sol.tessellate()
-    film, _ = sol._floor_film(tess, sol._wall_fluid_pairs(tess))
+    film, _ = floor_film(tess, wall_fluid_pairs(tess, state.is_wall), state, (0.0, 1.0),
+                         1000.0 * G)
     assert not film.any()
 
 

@@ -93,24 +93,55 @@ def test_solve_poisson_reproduces_linear_solution():
     assert np.abs(res.u - u_ex).max() < 1e-10
 
 
-def test_cache_reuses_the_hierarchy_for_a_new_rhs(system):
+def test_one_setup_serves_several_right_hand_sides(system):
+    from mfem_py.solvers import AMGCG, Condensation
+    tess, K, b = system
+    cond = Condensation(K, tess.boundary_nodes)
+    solver = AMGCG("rs", rtol=1e-12).setup(cond.matrix)
+    x1, i1 = solver.solve(cond.rhs(b))
+    x2, i2 = solver.solve(cond.rhs(2 * b))
+    ref, _ = solve_dirichlet(K, 2 * b, tess.boundary_nodes, rtol=1e-12)
+    assert i1.converged and i2.converged
+    assert np.abs(cond.expand(x2) - ref).max() < 1e-9 * np.abs(ref).max()
+    assert np.abs(x2 - 2 * x1).max() < 1e-9 * np.abs(x2).max()
+
+
+@pytest.mark.parametrize("spec", ["direct", ("amg", {"amg": "sa", "rtol": 1e-12}),
+                                  ("amg", {"amg": "two-level", "smoothing": "split",
+                                           "rtol": 1e-12})])
+def test_solver_strategies_agree_with_a_direct_solve(system, spec):
     tess, K, b = system
     D = tess.boundary_nodes
-    cache = {}
-    x1, i1 = solve_dirichlet(K, b, D, rtol=1e-12, cache=cache)
-    x2, i2 = solve_dirichlet(K, 2 * b, D, rtol=1e-12, cache=cache)
-    ref, _ = solve_dirichlet(K, 2 * b, D, rtol=1e-12)
-    assert i2.setup_time == 0.0 and i1.setup_time > 0.0
-    assert np.abs(x2 - ref).max() < 1e-9 * np.abs(ref).max()
-    # another Dirichlet set is not served from the cache
-    x3, i3 = solve_dirichlet(K, b, D[:-3], rtol=1e-12, cache=cache)
-    assert i3.setup_time > 0.0
-    # nor is another hierarchy matrix or other AMG options
-    _, i4 = solve_dirichlet(K, b, D[:-3], rtol=1e-12, cache=cache, amg_matrix=2.0 * K)
-    assert i4.setup_time > 0.0
-    _, i5 = solve_dirichlet(K, b, D[:-3], rtol=1e-12, cache=cache, amg_matrix=cache["P"],
-                            amg_options={"max_coarse": 50})
-    assert i5.setup_time > 0.0
+    vals = np.cos(tess.points[D, 1])
+    x, info = solve_dirichlet(K, b, D, vals, solver=spec)
+    I = np.setdiff1d(np.arange(len(b)), D)
+    xd = np.zeros(len(b))
+    xd[D] = vals
+    xd[I] = spsolve(K[I][:, I].tocsc(), b[I] - K[I][:, D] @ vals)
+    assert info.converged and info.residual < 1e-11
+    assert np.abs(x - xd).max() < 1e-9 * np.abs(xd).max()
+
+
+def test_condensation_with_a_cheaper_preconditioner_matrix(system):
+    """The preconditioner may come from a spectrally equivalent matrix (K for K + cS)."""
+    from mfem_py.solvers import AMGCG, Condensation
+    tess, K, b = system
+    cond = Condensation(2.0 * K, tess.boundary_nodes)
+    x, info = AMGCG("two-level", rtol=1e-12).setup(cond.matrix, cond.condense(K)).solve(
+        cond.rhs(b))
+    ref, _ = solve_dirichlet(K, 0.5 * b, tess.boundary_nodes, rtol=1e-12)
+    assert info.converged
+    assert np.abs(cond.expand(x) - ref).max() < 1e-9 * np.abs(ref).max()
+
+
+def test_bad_solver_strategy_is_named():
+    from mfem_py.solvers import AMGCG, linear_solver
+    with pytest.raises(ValueError, match="unknown linear solver 'petsc'"):
+        linear_solver("petsc")
+    with pytest.raises(ValueError, match="unknown AMG method"):
+        AMGCG("gmg")
+    with pytest.raises(ValueError, match="rtol"):
+        AMGCG(rtol=0.0)
 
 
 @pytest.mark.parametrize("method", ["rs", "sa"])
@@ -126,8 +157,8 @@ def test_lean_vcycle_is_pyamgs_vcycle(method):
     assert np.abs(_VCycle(ml)(b) - ref).max() <= 1e-13 * np.abs(ref).max()
 
 
-def test_flow_amg_options_solve_matches_direct(system):
-    from mfem_py.flow import FLOW_AMG_OPTIONS
+def test_default_pressure_solvers_match_direct(system):
+    from mfem_py.solvers import Condensation, default_pressure_solver
     tess, K, b = system
     D = tess.boundary_nodes
     I = np.setdiff1d(np.arange(len(b)), D)
@@ -135,10 +166,12 @@ def test_flow_amg_options_solve_matches_direct(system):
     A = sp.csr_matrix(0.5 * (A + A.T))  # SPD, spectrally equivalent to K, more work per row
     ref = np.zeros(len(b))
     ref[I] = spsolve(A[I][:, I].tocsc(), b[I])
-    for method, opts in FLOW_AMG_OPTIONS.items():
-        for amg_matrix in (None, K):
-            x, info = solve_dirichlet(A, b, D, 0.0, rtol=1e-12, method=method, amg_options=opts,
-                                      amg_matrix=amg_matrix)
+    cond = Condensation(A, D)
+    for dim in (2, 3):
+        for P in (None, cond.condense(K)):
+            solver = default_pressure_solver(dim, rtol=1e-12).setup(cond.matrix, P)
+            x, info = solver.solve(cond.rhs(b))
+            x = cond.expand(x)
             assert info.converged and np.abs(x - ref).max() <= 1e-9 * np.abs(ref).max()
 
 
@@ -188,9 +221,7 @@ def test_split_smoothing_vcycle_is_a_symmetric_positive_preconditioner():
 
 @pytest.mark.parametrize("smoothing", ["symmetric", "split"])
 def test_lean_two_level_aggregation_is_pyamgs_hierarchy(smoothing, system):
-    from mfem_py.flow import FLOW_AMG_OPTIONS
     from mfem_py.solvers import _TWO_LEVEL_UA, _VCycle, _two_level_aggregation, amg_solver
-    assert FLOW_AMG_OPTIONS["sa"] == _TWO_LEVEL_UA
     tess, K, b = system
     D = tess.boundary_nodes
     I = np.setdiff1d(np.arange(len(b)), D)

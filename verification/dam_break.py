@@ -28,6 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
+from mfem_py.solvers import default_pressure_solver
+
 from mfem_py.dambreak import run_dam_break
 from mfem_py.data import load_koshizuka_oka_front, load_martin_moyce_front, \
     load_martin_moyce_height
@@ -55,12 +57,13 @@ SCHEMES = {
 #: spread is the uncertainty of one run.
 ENSEMBLE = {
     "default": {},
-    "rtol 2e-6": {"rtol": 2e-6},
-    "rtol 5e-7": {"rtol": 5e-7},
-    "rtol 3e-7": {"rtol": 3e-7},
-    "rtol 1e-7": {"rtol": 1e-7},
+    "rtol 2e-6": {"pressure_solver": default_pressure_solver(2, rtol=2e-6)},
+    "rtol 5e-7": {"pressure_solver": default_pressure_solver(2, rtol=5e-7)},
+    "rtol 3e-7": {"pressure_solver": default_pressure_solver(2, rtol=3e-7)},
+    "rtol 1e-7": {"pressure_solver": default_pressure_solver(2, rtol=1e-7)},
     "Qhull": {"delaunay": "qhull"},
-    "Qhull, rtol 5e-7": {"delaunay": "qhull", "rtol": 5e-7},
+    "Qhull, rtol 5e-7": {"delaunay": "qhull",
+                         "pressure_solver": default_pressure_solver(2, rtol=5e-7)},
 }
 
 

@@ -1,0 +1,110 @@
+"""Boundary conditions of a flow step that follow from the tessellation.
+
+Wall–fluid neighbour pairs, the kinematic-slip average over them, the
+pressure-Dirichlet set (free surface, contact line, floor film) and the
+check that a step would invert elements.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..tessellation import _edge_det, is_floor
+
+__all__ = ["wall_fluid_pairs", "wall_averager", "floor_film", "inversion_counter"]
+
+
+def wall_fluid_pairs(tess, is_wall):
+    """``(i, j)``: wall node ``i`` and fluid node ``j`` sharing a kept simplex
+    (a pair listed once per shared simplex)."""
+    w = is_wall
+    simp = tess.simplices[tess.kept_simplices]
+    nw = w[simp].sum(axis=1)
+    simp = simp[(nw > 0) & (nw < simp.shape[1])]  # simplices with wall and fluid nodes
+    d1 = simp.shape[1]
+    i = np.repeat(simp, d1, axis=1).ravel()
+    j = np.tile(simp, (1, d1)).ravel()
+    m = w[i] & ~w[j]
+    return i[m], j[m]
+
+
+def wall_averager(pairs, is_wall):
+    """``v -> (n_wall, dim)``: each wall node's mean of the velocities of its fluid neighbours.
+
+    Neighbours share a kept simplex (``pairs`` from :func:`wall_fluid_pairs`,
+    a neighbour counted once per shared simplex); wall nodes with none get
+    0. The slip condition gives a wall node the tangential part of this
+    mean (kinematic slip): integrating the wall nodes' own momentum instead
+    is unstable, because a dry wall node reached only through a corner
+    element has a tiny lumped mass.
+    """
+    i, j = pairs
+    n = len(is_wall)
+    walls = np.flatnonzero(is_wall)
+    cnt = np.bincount(i, minlength=n)[walls]
+    inv = np.where(cnt > 0, 1.0 / np.maximum(cnt, 1), 0.0)
+
+    def average(v):
+        return np.column_stack([np.bincount(i, weights=v[j, k], minlength=n)[walls]
+                                for k in range(v.shape[1])]) * inv[:, None]
+    return average
+
+
+def floor_film(tess, pairs, state, up, rho_g, mode="hydrostatic"):
+    """Floor wall nodes under a film one node thick, and their pressure.
+
+    A floor node (normal within 60° of ``up``) whose fluid neighbours are all
+    free-surface nodes lies under a layer whose top is its own fluid nodes.
+    Its pressure is then prescribed, not solved for: the film's hydrostatic
+    pressure ``ρ |g| δ``, ``δ`` the mean height of those neighbours above it
+    (each counted once per shared simplex) (``mode="hydrostatic"``), or 0
+    (``"zero"``). Solved for (``None``), the continuity equation of the
+    film's flat elements puts pressures of alternating sign, several times
+    the column's own, under a surge front.
+
+    Returns
+    -------
+    mask : ndarray of bool, shape (N,)
+    values : ndarray, shape (N,), or None
+        ``None`` when all the values are zero (the solve then skips them).
+    """
+    n = len(state.ids)
+    if mode is None:
+        return np.zeros(n, bool), None
+    i, j = pairs
+    nfl = np.bincount(i, minlength=n)
+    interior = np.bincount(i, weights=~tess.free_surface[j], minlength=n)
+    film = state.is_wall & is_floor(state.wall_normal, up) & (nfl > 0) & (interior == 0)
+    if mode == "zero" or not film.any():
+        return film, None
+    dz = np.maximum((state.x[j] - state.x[i]) @ up, 0.0)
+    mean_dz = np.bincount(i, weights=dz, minlength=n) / np.maximum(nfl, 1)
+    values = np.zeros(n)
+    values[film] = rho_g * mean_dz[film]
+    return film, values
+
+
+def inversion_counter(tess, is_wall, h, tol):
+    """``disp -> number of kept simplices that the displacement would invert``.
+
+    Counted beyond ``tol * h**dim`` (in units of the signed determinant),
+    among sound simplices only (``|det| >= 0.1 h^dim``) that are not on a
+    wall facet: an interior sliver can flip under any motion and the next
+    re-tessellation repairs it; a wall-facet element "inverts" whenever a
+    fluid node crosses the wall line, which the wall treatment handles; a
+    too-large step inverts sound elements by O(h^dim). The undeformed edges
+    and determinants are computed once per step, not per halving.
+    """
+    d = tess.dim
+    simp = tess.simplices[tess.kept_simplices]
+    simp = simp[is_wall[simp].sum(axis=1) < d]
+    x0 = tess.points[simp]
+    e0 = x0[:, 1:] - x0[:, :1]
+    det0 = _edge_det(e0)
+    sound = np.abs(det0) >= 0.1 * h ** d
+    simp, e0, sgn = simp[sound], e0[sound], np.sign(det0[sound])
+    bound = -tol * h ** d
+
+    def count(disp):
+        u = disp[simp]
+        return int(np.sum(sgn * _edge_det(e0 + (u[:, 1:] - u[:, :1])) < bound))
+    return count

@@ -1,0 +1,168 @@
+"""Fluid data and the frozen configuration of a :class:`~mfem_py.flow.FlowSolver`."""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from .._checks import check_positive
+
+__all__ = ["FluidProperties", "FlowConfig", "FLOOR_FILM_MODES"]
+
+#: Pressure of floor wall nodes under a film one node thick (see :func:`~mfem_py.flow.boundary.floor_film`).
+FLOOR_FILM_MODES = ("hydrostatic", "zero", None)
+
+
+def _check_number(value, name, lo=None, hi=None, lo_open=False, allow_none=False):
+    """A finite real number in ``[lo, hi]`` (``(lo, hi]`` with ``lo_open``): else TypeError/ValueError."""
+    if value is None and allow_none:
+        return None
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.number)):
+        raise TypeError(f"{name} must be a number, got {type(value).__name__} {value!r}")
+    v = float(value)
+    bad = not math.isfinite(v) or (lo is not None and (v <= lo if lo_open else v < lo)) or \
+        (hi is not None and v > hi)
+    if bad:
+        if lo == 0 and hi is None:
+            what = "positive and finite" if lo_open else "non-negative and finite"
+        else:
+            what = f"in {'(' if lo_open else '['}{lo}, {hi}]"
+        raise ValueError(f"{name} must be {what}, got {value!r}")
+    return v
+
+
+def _check_int(value, name, lo, allow_none=False):
+    if value is None and allow_none:
+        return None
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise TypeError(f"{name} must be an integer, got {type(value).__name__} {value!r}")
+    if value < lo:
+        raise ValueError(f"{name} must be >= {lo}, got {value}")
+    return int(value)
+
+
+@dataclass(frozen=True)
+class FluidProperties:
+    """Fluid data (SI units).
+
+    Parameters
+    ----------
+    density : float
+        ρ (kg/m³), > 0.
+    viscosity : float
+        Dynamic viscosity μ (Pa s), >= 0.
+    gravity : tuple of float
+        Gravitational acceleration vector (m/s²), non-zero; its length sets the
+        dimension and its direction "down" (free-surface and floor rules).
+    """
+
+    density: float = 1000.0
+    viscosity: float = 1.0e-3
+    gravity: tuple = (0.0, -9.81)
+
+    def __post_init__(self):
+        _check_number(self.density, "density", 0.0, lo_open=True)
+        _check_number(self.viscosity, "viscosity", 0.0)
+        try:
+            g = np.asarray(self.gravity, float)
+        except (TypeError, ValueError):
+            raise TypeError(f"gravity must be a 2- or 3-vector of numbers, got "
+                            f"{self.gravity!r}") from None
+        if g.ndim != 1 or g.size not in (2, 3) or not np.all(np.isfinite(g)):
+            raise ValueError(f"gravity must be a finite 2- or 3-vector, got {self.gravity}")
+        if not np.any(g != 0):
+            raise ValueError("gravity must be non-zero: it defines the upward direction of the "
+                             "free-surface and floor rules")
+        object.__setattr__(self, "gravity", tuple(float(c) for c in g))
+
+    @property
+    def up(self):
+        """Upward unit vector ``-g/|g|``."""
+        g = np.asarray(self.gravity, float)
+        return -g / np.linalg.norm(g)
+
+
+@dataclass(frozen=True)
+class FlowConfig:
+    """Numerical parameters of a flow run (frozen: the evolving state lives elsewhere).
+
+    Parameters
+    ----------
+    h : float
+        Characteristic node spacing (m).
+    alpha : float
+        Alpha-shape parameter (1.25, as Kratos PFEM in 2-D).
+    theta : float
+        Pressure increment θ in [0, 1] (1: incremental scheme).
+    cfl : float
+        Courant number C in (0, 1] of ``Δt = C h / max|v|``: a node moves at
+        most ``C h`` per step, less than an element.
+    dt_max : float
+        Time-step cap (s).
+    dt_min : float
+        A step below this (s) means the velocities have blown up: the run stops.
+    merge_tol : float
+        Nodes closer than ``merge_tol * h`` are merged before tessellating.
+    stabilization : float
+        Weight ``c >= 0`` of the pressure-gradient-projection stabilisation
+        added to the pressure matrix (0: off).
+    insert_omega : float or None
+        Node insertion: a node at the centroid of each kept fluid element whose
+        measure per sub-simplex exceeds ``insert_omega * h**dim`` (None: off).
+    insert_every : int
+        Look for insertion sites every this many steps (>= 1).
+    remove_gamma : float or None
+        Node removal: merge fluid pairs closer than ``remove_gamma * h`` and drop
+        fluid nodes that close to a wall node (None: off).
+    floor_film : {"hydrostatic", "zero", None}
+        Pressure of floor nodes under a film one node thick.
+    max_halvings : int
+        Halvings of Δt tried when an element would invert (>= 0).
+    inversion_tol : float
+        An element counts as inverted when its signed determinant falls below
+        ``-inversion_tol * h**dim``.
+    delaunay : {"auto", "qhull", "triangle"}
+        Delaunay backend of the tessellations.
+    """
+
+    h: float
+    alpha: float = 1.25
+    theta: float = 1.0
+    cfl: float = 0.25
+    dt_max: float = 1e-3
+    dt_min: float = 1e-6
+    merge_tol: float = 1e-6
+    stabilization: float = 1.0
+    insert_omega: float = 1.0
+    insert_every: int = 1
+    remove_gamma: float = None
+    floor_film: str = "hydrostatic"
+    max_halvings: int = 6
+    inversion_tol: float = 0.01
+    delaunay: str = "auto"
+
+    def __post_init__(self):
+        from ..tessellation import DELAUNAY_BACKENDS
+        for name in ("h", "alpha", "dt_max", "dt_min", "merge_tol"):
+            _check_number(getattr(self, name), name, 0.0, lo_open=True)
+        _check_number(self.cfl, "cfl", 0.0, 1.0, lo_open=True)
+        _check_number(self.theta, "theta", 0.0, 1.0)
+        _check_number(self.stabilization, "stabilization", 0.0)
+        _check_number(self.inversion_tol, "inversion_tol", 0.0)
+        _check_number(self.insert_omega, "insert_omega", 0.0, lo_open=True, allow_none=True)
+        _check_number(self.remove_gamma, "remove_gamma", 0.0, lo_open=True, allow_none=True)
+        _check_int(self.insert_every, "insert_every", 1)
+        _check_int(self.max_halvings, "max_halvings", 0)
+        if self.dt_min > self.dt_max:
+            raise ValueError(f"dt_min = {self.dt_min} exceeds dt_max = {self.dt_max}")
+        if self.floor_film not in FLOOR_FILM_MODES:
+            raise ValueError(f"floor_film must be 'hydrostatic', 'zero' or None, got "
+                             f"{self.floor_film!r}")
+        if self.delaunay not in DELAUNAY_BACKENDS:
+            raise ValueError(f"delaunay backend must be one of {DELAUNAY_BACKENDS}, got "
+                             f"{self.delaunay!r}")
+
+    def to_dict(self):
+        """The parameters as a plain dict (for ``run.json`` and checkpoints)."""
+        return asdict(self)

@@ -1,0 +1,483 @@
+"""The fractional-step MFEM flow solver: one step as a sequence of named phases."""
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..assembly import Assembler, divergence
+from ..solvers import Condensation, default_pressure_solver, linear_solver
+from ..tessellation import Tessellation, delaunay_backend
+from . import boundary, nodes
+from .config import FlowConfig, FluidProperties
+from .operators import floating_pins, initial_pressure, stabilized_pressure_matrix, \
+    viscous_predictor
+from .state import ParticleState
+
+logger = logging.getLogger(__name__)
+
+__all__ = ["FlowSolver", "FlowError", "StepRecord", "FlowCounters"]
+
+#: One quadrature for all flow operators (K, M_L, G), so one basis per step:
+#: the centroid rule is exact for them on simplices; on 2-D boxes (Q1) order
+#: 3 integrates K (degree 2), M_L (2) and G (3) exactly, in 3-D order 5.
+_FLOW_SIMPLEX_ORDERS = {"K": 1, "M": 1, "G": 1, "load": 1}
+_FLOW_ORDERS = {2: {"K": 3, "M": 3, "G": 3}, 3: {"K": 5, "M": 5, "G": 5}}
+
+#: Timing keys of :attr:`FlowSolver.timings` (wall seconds, ``cpu``: CPU seconds).
+TIMING_KEYS = ("tessellation", "tess_delaunay", "tess_merge", "tess_alpha", "node_management",
+               "assembly", "pressure_setup", "pressure_solve", "rest", "cpu", "wall")
+
+
+class FlowError(RuntimeError):
+    """A run cannot continue (NaN, an inversion that halving cannot cure)."""
+
+
+@dataclass
+class StepRecord:
+    """Diagnostics of one step (all SI)."""
+
+    step: int
+    t: float
+    dt: float
+    n_nodes: int
+    n_fluid: int
+    volume: float
+    kinetic_energy: float
+    potential_energy: float
+    max_speed: float
+    cg_iterations: int
+    cg_residual: float
+    halvings: int
+    removed: int
+    merged: int
+    n_free_surface: int
+    n_isolated: int
+
+
+@dataclass
+class FlowCounters:
+    """Run totals of the events of node management and wall treatment."""
+
+    removed: int = 0           #: fluid nodes that left the domain
+    inserted: int = 0          #: nodes inserted into large elements
+    node_removals: int = 0     #: nodes removed by close-pair removal
+    wall_corrections: int = 0  #: node-steps whose wall crossing was undone
+    merged: int = 0            #: nodes merged as coincident
+    halvings: int = 0          #: time-step halvings
+
+
+@dataclass
+class _Step:
+    """What the phases of one step share (built by :meth:`FlowSolver._tessellate`)."""
+
+    tess: Tessellation
+    merged: int
+    node_time: float = 0.0
+    sites: object = None
+    K: object = None
+    ML: np.ndarray = None
+    G: list = None
+    active: np.ndarray = None
+    p_zero: np.ndarray = None
+    p_film: np.ndarray = None
+    averager: object = None
+
+
+class FlowSolver:
+    """Fractional-step MFEM solver for free-surface flow.
+
+    Every step runs the phases :meth:`_tessellate` (node merge and removal,
+    re-tessellation, insertion sites), :meth:`_assemble` (``K``, ``M_L``,
+    ``G``), :meth:`_boundary_conditions` (pressure-Dirichlet set, wall
+    averages), then the predictor (:func:`viscous_predictor`), the pressure
+    Poisson solve and the correction, retried with half the step while an
+    element would invert, and :meth:`_move`, :meth:`_manage_nodes`,
+    :meth:`_record`. See :mod:`mfem_py.flow` for the scheme.
+
+    Parameters
+    ----------
+    state : ParticleState
+    fluid : FluidProperties
+    config : FlowConfig or float
+        The numerical parameters, or the node spacing ``h`` (m) with the
+        other parameters of :class:`FlowConfig` as keyword ``options``.
+    wall : {"slip", "noslip"}
+        Wall condition: tangential mean velocity of the fluid neighbours
+        (kinematic slip, ``v·n = 0``) or zero velocity.
+    domain : tuple of array_like, optional
+        ``(lower, upper)`` box; fluid nodes leaving it are removed (``inf``
+        for an open side).
+    wall_top : float
+        Height of the top of the side walls: a fluid node outside ``domain``
+        below it has crossed a wall by a numerical error (the normal part
+        of its step is undone, its normal velocity zeroed); above it, it has
+        left the tank and is removed.
+    pressure_solver : LinearSolver or str or tuple, optional
+        Strategy of the pressure solve (:func:`mfem_py.solvers.linear_solver`);
+        default :func:`mfem_py.solvers.default_pressure_solver`.
+    h : float, optional
+        Node spacing when ``config`` is not given.
+    **options
+        :class:`FlowConfig` parameters when ``config`` is ``h``.
+    """
+
+    def __init__(self, state, fluid, config=None, *, h=None, wall="slip", domain=None,
+                 wall_top=np.inf, pressure_solver=None, **options):
+        if not isinstance(config, FlowConfig):
+            if config is not None and h is not None:
+                raise TypeError("give the spacing once: config=h or h=...")
+            config = FlowConfig(h=config if h is None else h, **options)
+        elif options or h is not None:
+            raise TypeError(f"options {sorted(options)} given with a FlowConfig; use "
+                            f"dataclasses.replace(config, ...)")
+        if not isinstance(state, ParticleState):
+            raise TypeError(f"state must be a ParticleState, got {type(state).__name__}")
+        if not isinstance(fluid, FluidProperties):
+            raise TypeError(f"fluid must be FluidProperties, got {type(fluid).__name__}")
+        self.config = config
+        self.fluid = fluid
+        d = state.x.shape[1]
+        if len(fluid.gravity) != d:
+            raise ValueError(f"gravity has {len(fluid.gravity)} components, points are {d}-D")
+        delaunay_backend(d, config.delaunay)  # a clear error for a bad backend now
+        if wall not in ("slip", "noslip"):
+            raise ValueError(f"wall must be 'slip' or 'noslip', got {wall!r}")
+        self.wall = wall
+        self.wall_top = float(wall_top)
+        self.domain = None
+        if domain is not None:
+            self.domain = tuple(np.asarray(b, float) for b in domain)
+            out = self._outside(state.x) & state.fluid
+            if out.any():
+                raise ValueError(f"{int(out.sum())} fluid node(s) lie outside the domain at the "
+                                 f"start, first ids {state.ids[out][:5].tolist()}")
+        nrm = np.linalg.norm(state.wall_normal, axis=1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            state.wall_normal = np.where(nrm[:, None] > 0, state.wall_normal / nrm[:, None], 0.0)
+        self.state = state
+        self.pressure_solver = default_pressure_solver(d) if pressure_solver is None else \
+            linear_solver(pressure_solver)
+        self._gravity = np.asarray(fluid.gravity, float)
+        self._up = fluid.up
+        self._orders = _FLOW_ORDERS[d]
+        #: Simulated time (s) and steps taken.
+        self.t = 0.0
+        self.step_count = 0
+        #: Mass per fluid node for the energies (kg, per metre in 2-D).
+        self.node_mass = None
+        #: The last step's tessellation (of its start-of-step positions).
+        self.tessellation = None
+        self.history = []
+        self.counters = FlowCounters()
+        self.timings = dict.fromkeys(TIMING_KEYS, 0.0)
+
+    # ------------------------------------------------------------ queries
+    @property
+    def h(self):
+        """Node spacing (m)."""
+        return self.config.h
+
+    def _outside(self, x):
+        lo, hi = self.domain
+        return np.any((x < lo) | (x > hi), axis=1)
+
+    def tessellate(self, validate=True):
+        """Tessellation of the current nodes (alpha-shape with walls)."""
+        s, c = self.state, self.config
+        return Tessellation(s.x, alpha=c.alpha, h=c.h, is_wall=s.is_wall, validate=validate,
+                            delaunay=c.delaunay)
+
+    def cfl_dt(self):
+        """Largest stable step ``min(dt_max, C h / max|v_fluid|)``."""
+        s, c = self.state, self.config
+        vmax = float(np.max(np.linalg.norm(s.v[s.fluid], axis=1), initial=0.0))
+        return c.dt_max if vmax == 0 else min(c.dt_max, c.cfl * c.h / vmax)
+
+    def set_initial_pressure(self):
+        """Set ``p`` to the rest pressure of the initial configuration; returns its tessellation."""
+        tess = self.tessellate()
+        self.state.p = initial_pressure(tess, self.fluid.density, self._gravity,
+                                        self.state.wall_normal)
+        ML = Assembler(tess).M_lumped()
+        fl = self.state.fluid
+        self.node_mass = self.fluid.density * float(np.sum(ML[fl])) / max(int(fl.sum()), 1)
+        return tess
+
+    # ------------------------------------------------------------ phases
+    def _check_state(self):
+        s = self.state
+        bad = ~(np.isfinite(s.x).all(axis=1) & np.isfinite(s.v).all(axis=1) & np.isfinite(s.p))
+        if bad.any():
+            raise FlowError(f"NaN/inf in the state of {int(bad.sum())} node(s) (ids "
+                            f"{s.ids[bad][:5].tolist()}) at step {self.step_count + 1}, "
+                            f"t = {self.t:.6g} s")
+
+    def _time_step(self, dt):
+        """The step to take: ``dt`` (clamped to the CFL limit) or the CFL limit itself."""
+        c = self.config
+        limit = self.cfl_dt()
+        if limit < c.dt_min:
+            vmax = c.cfl * c.h / limit
+            raise FlowError(f"time step collapsed to {limit:.3e} s (< dt_min = {c.dt_min:.1e} s; "
+                            f"max fluid speed {vmax:.3g} m/s) at step {self.step_count + 1}, "
+                            f"t = {self.t:.6g} s: the run has become unstable")
+        if dt is None:
+            return limit
+        if not (np.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt must be positive and finite, got {dt}")
+        if dt > limit * (1 + 1e-12):
+            logger.warning("requested dt = %.3e s exceeds the CFL/cap limit %.3e s; clamped",
+                           dt, limit)
+            return limit
+        return dt
+
+    def _tessellate_merged(self):
+        """Tessellate; if two nodes are closer than ``merge_tol * h``, merge them and
+        tessellate again. The shortest Delaunay edge is the smallest node distance,
+        so the tessellation itself tells whether a merge is needed."""
+        tol = self.config.merge_tol * self.config.h
+        try:
+            tess = self.tessellate(validate=False)
+            if tess.min_edge >= tol:
+                return tess, 0
+        except ValueError:  # coincident within round-off: Qhull left nodes out
+            pass
+        self.state, merged = nodes.merge_coincident(self.state, tol)
+        if merged:
+            logger.info("step %d: merged %d coincident node pair(s)", self.step_count, merged)
+        return self.tessellate(validate=False), merged
+
+    def _tessellate(self):
+        """Phase 1: close-pair removal, re-tessellation, insertion sites."""
+        c = self.config
+        if c.remove_gamma:
+            self.state, n = nodes.remove_close(self.state, c.remove_gamma * c.h)
+            if n:
+                self.counters.node_removals += n
+                logger.debug("step %d: node management removed %d node(s)",
+                             self.step_count + 1, n)
+        tess, merged = self._tessellate_merged()
+        for k, v in tess.timings.items():
+            self.timings["tess_" + k] += v
+        step = _Step(tess, merged)
+        if c.insert_omega and self.step_count % c.insert_every == 0:
+            tn = time.perf_counter()
+            step.sites = nodes.insertion_sites(tess, self.state.is_wall,
+                                               c.insert_omega * c.h ** tess.dim)
+            step.node_time = time.perf_counter() - tn
+            self.timings["node_management"] += step.node_time
+        return step
+
+    def _assemble(self, step):
+        """Phase 2: ``K``, ``M_L`` and ``G`` on the step's tessellation."""
+        A = Assembler(step.tess, orders=self._orders, simplex_orders=_FLOW_SIMPLEX_ORDERS)
+        step.K, step.ML, step.G = A.flow_operators()
+
+    def _boundary_conditions(self, step):
+        """Phase 3: the pressure-Dirichlet set and values, and the wall averager.
+
+        ``p = 0`` on the free surface and where it meets the walls (contact
+        line), the film pressure under one-node films, ``p = 0`` at the top of
+        clusters without a free surface.
+        """
+        s, tess = self.state, step.tess
+        step.active = tess.in_kept
+        p_zero = tess.free_surface | tess.contact_nodes(self._up, s.wall_normal)
+        pairs = boundary.wall_fluid_pairs(tess, s.is_wall)
+        rho_g = self.fluid.density * float(np.linalg.norm(self._gravity))
+        film, step.p_film = boundary.floor_film(tess, pairs, s, self._up, rho_g,
+                                                self.config.floor_film)
+        p_zero |= film
+        pins = floating_pins(step.K, p_zero | ~step.active, s.x @ self._up)
+        if pins.size:
+            p_zero[pins] = True
+            logger.info("step %d: p = 0 at the top node of %d cluster(s) without a free "
+                        "surface", self.step_count + 1, pins.size)
+        step.p_zero = p_zero
+        step.averager = boundary.wall_averager(pairs, s.is_wall) if self.wall == "slip" \
+            else None
+
+    def _apply_walls(self, v, averager):
+        """Wall velocities: zero (no-slip) or the tangential mean of fluid neighbours (slip)."""
+        s = self.state
+        w = s.is_wall
+        if self.wall == "noslip":
+            v[w] = 0.0
+            return v
+        n = s.wall_normal[w]
+        vw = averager(v)
+        vw -= np.sum(vw * n, axis=1)[:, None] * n
+        vw[np.all(n == 0, axis=1)] = 0.0
+        v[w] = vw
+        return v
+
+    def _solve_step(self, step, dt):
+        """Phases 4-6: predictor, pressure, correction; ``dt`` halved while elements invert.
+
+        The pressure is solved for its increment ``p_new − θ p_old`` from a
+        zero guess (the same Krylov iterates as ``p_new`` from ``p_old``), so
+        that the CG tolerance is relative to what changes, not to the
+        hydrostatic ``K p_old``. Returns ``(dt, v_new, p_new, disp, info, halvings)``.
+        """
+        s, c = self.state, self.config
+        rho, mu, g = self.fluid.density, self.fluid.viscosity, self._gravity
+        K, ML, G, active = step.K, step.ML, step.G, step.active
+        p_old = np.where(active & ~step.p_zero, s.p, 0.0)
+        ML_safe = np.where(ML > 0, ML, 1.0)[:, None]
+        d = s.x.shape[1]
+        Kv = np.column_stack([K @ s.v[:, k] for k in range(d)])
+        Gp = np.column_stack([G[k] @ p_old for k in range(d)])
+        acc = g[None, :] - c.theta / rho * Gp / ML_safe  # gravity and pressure
+        Kdiag = K.diagonal()
+        Kpress = stabilized_pressure_matrix(K, G, ML, c.stabilization)
+        rhs_old = c.theta * (K @ p_old - Kpress @ p_old) if c.theta > 0 else 0.0
+        cond = Condensation(Kpress, step.p_zero, 0.0 if step.p_film is None else step.p_film)
+        self.pressure_solver.setup(cond.matrix, cond.condense(K) if Kpress is not K else None)
+        self.timings["pressure_setup"] += self.pressure_solver.setup_time
+        inverted = boundary.inversion_counter(step.tess, s.is_wall, c.h, c.inversion_tol)
+        fluid, iso = s.fluid, s.fluid & ~active
+        for halvings in range(c.max_halvings + 1):
+            v_star = viscous_predictor(s.v, Kv, Kdiag, ML, mu / rho, dt, acc)
+            v_star[~active] = 0.0
+            v_star = self._apply_walls(v_star, step.averager)
+            rhs = -(rho / dt) * divergence(G, v_star) + rhs_old
+            x, info = self.pressure_solver.solve(cond.rhs(rhs))
+            dp = cond.expand(x)
+            self.timings["pressure_solve"] += info.solve_time
+            p_new = c.theta * p_old + dp
+            corr = np.column_stack([G[k] @ dp for k in range(d)]) / ML_safe
+            v_new = v_star - (dt / rho) * corr
+            v_new[~active] = 0.0
+            v_new = self._apply_walls(v_new, step.averager)
+            v_new[iso] = s.v[iso] + dt * g
+            if not (np.all(np.isfinite(v_new)) and np.all(np.isfinite(p_new))):
+                raise FlowError(f"NaN/inf in the solution at step {self.step_count + 1}, "
+                                f"t = {self.t:.6g} s")
+            disp = np.where(fluid[:, None], dt * v_new, 0.0)
+            n_inv = inverted(disp)
+            if n_inv == 0:
+                return dt, v_new, p_new, disp, info, halvings
+            if halvings == c.max_halvings or 0.5 * dt < c.dt_min:
+                break
+            dt *= 0.5
+            logger.info("step %d: %d element(s) would invert; dt halved to %.3e s",
+                        self.step_count + 1, n_inv, dt)
+        raise FlowError(f"{n_inv} element(s) invert at step {self.step_count + 1}, "
+                        f"t = {self.t:.6g} s, even after {halvings} halvings of dt "
+                        f"(dt = {dt:.3e} s)")
+
+    def _move(self, step, v_new, p_new, disp):
+        """Phase 7: the new velocities and pressures; fluid nodes move by ``disp``."""
+        s = self.state
+        s.v = v_new
+        s.p = np.where(step.active, p_new, 0.0)
+        s.x = s.x + disp
+
+    def _manage_nodes(self, step, dt, disp):
+        """Phase 8: inserted nodes join, wall crossings are undone, escaped nodes removed.
+
+        The inserted nodes join at the end of the step (one tessellation per
+        step), with their state interpolated from this step's result.
+        Returns ``(removed, corrected)``.
+        """
+        s = self.state
+        fluid_now = s.fluid
+        if step.sites is not None:
+            xn, vn, pn = nodes.inserted_state(step.sites, s.v, s.p, dt)
+            self.state = s = s.append_fluid(xn, vn, pn)
+            self.counters.inserted += len(xn)
+            logger.debug("step %d: node management inserted %d node(s)", self.step_count + 1,
+                         len(xn))
+            fluid_now = np.r_[fluid_now, np.ones(len(xn), bool)]
+            disp = np.vstack([disp, dt * vn])
+        removed = corrected = 0
+        if self.domain is None:
+            return removed, corrected
+        out = self._outside(s.x) & fluid_now
+        back = out & (s.x[:, -1] <= self.wall_top)
+        if back.any():
+            corrected = int(back.sum())
+            lo, hi = self.domain
+            xb, x0b, vb = s.x[back], s.x[back] - disp[back], s.v[back]
+            crossed = (xb < lo) | (xb > hi)
+            xb[crossed] = x0b[crossed]
+            vb[crossed] = 0.0
+            s.x[back], s.v[back] = xb, vb
+            logger.info("step %d: %d fluid node(s) would cross a wall; normal motion undone",
+                        self.step_count + 1, corrected)
+            out &= ~back
+        if out.any():
+            removed = int(out.sum())
+            logger.warning("step %d: %d fluid node(s) left the domain and were removed "
+                           "(ids %s)", self.step_count + 1, removed, s.ids[out][:5].tolist())
+            self.state = s.subset(~out)
+        return removed, corrected
+
+    def _record(self, step, dt, v_new, disp, info, halvings, removed):
+        """Phase 9: the step's diagnostics (energies with a constant mass per fluid node)."""
+        fluid = step.tess.is_wall == 0
+        if self.node_mass is None:
+            self.node_mass = self.fluid.density * float(np.sum(step.ML[fluid])) / \
+                max(int(fluid.sum()), 1)
+        m = self.node_mass * fluid
+        x_new = step.tess.points + disp
+        s = self.state
+        rec = StepRecord(
+            step=self.step_count, t=self.t, dt=dt, n_nodes=len(s.ids),
+            n_fluid=int(s.fluid.sum()), volume=step.tess.volume,
+            kinetic_energy=float(0.5 * np.sum(m * np.sum(v_new ** 2, axis=1))),
+            potential_energy=float(-np.sum(m * (x_new @ self._gravity))),
+            max_speed=float(np.max(np.linalg.norm(v_new[fluid], axis=1), initial=0.0)),
+            cg_iterations=info.iterations, cg_residual=info.residual, halvings=halvings,
+            removed=removed, merged=step.merged, n_free_surface=int(step.tess.free_surface.sum()),
+            n_isolated=int((fluid & ~step.active).sum()))
+        self.history.append(rec)
+        return rec
+
+    # --------------------------------------------------------------- step
+    def step(self, dt=None):
+        """Advance one step; returns its :class:`StepRecord`."""
+        c0, tw = time.process_time(), time.perf_counter()
+        self._check_state()
+        dt = self._time_step(dt)
+        t0 = time.perf_counter()
+        step = self._tessellate()
+        t1 = time.perf_counter()
+        self._assemble(step)
+        t2 = time.perf_counter()
+        self._boundary_conditions(step)
+        dt, v_new, p_new, disp, info, halvings = self._solve_step(step, dt)
+        self._move(step, v_new, p_new, disp)
+        removed, corrected = self._manage_nodes(step, dt, disp)
+        k = self.counters
+        k.removed += removed
+        k.wall_corrections += corrected
+        k.merged += step.merged
+        k.halvings += halvings
+        self.t += dt
+        self.step_count += 1
+        self.tessellation = step.tess
+        rec = self._record(step, dt, v_new, disp, info, halvings, removed)
+        total = time.perf_counter() - tw
+        tm = self.timings
+        tm["tessellation"] += t1 - t0 - step.node_time
+        tm["assembly"] += t2 - t1
+        tm["rest"] += total - (t2 - t0) - info.setup_time - info.solve_time
+        tm["cpu"] += time.process_time() - c0
+        tm["wall"] += total
+        return rec
+
+    def run(self, t_end, callback=None, max_steps=None):
+        """Step until ``t_end`` (s); ``callback(solver, record)`` after every step."""
+        if not (np.isfinite(t_end) and t_end > 0):
+            raise ValueError(f"t_end must be positive and finite, got {t_end}")
+        while self.t < t_end * (1 - 1e-12):
+            if max_steps is not None and self.step_count >= max_steps:
+                break
+            rec = self.step(min(self.cfl_dt(), t_end - self.t))
+            if callback is not None:
+                callback(self, rec)
+        return self.history
