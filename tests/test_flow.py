@@ -530,3 +530,21 @@ def test_floor_pressure_under_the_surge_stays_below_the_static_column(mode, boun
         peak[0] = max(peak[0], float(st.p[floor].max()))
     sol.run(t_end, callback=watch)
     assert (peak[0] < 1000 * G * 2 * a) == bounded
+
+
+def test_direct_pressure_solve_matches_cg_after_20_dam_break_steps():
+    """The pressure solve is a strategy: scipy's splu against AMG-CG at rtol 1e-12."""
+    from mfem_py.dambreak import dam_break_solver
+    from mfem_py.solvers import default_pressure_solver
+    runs = []
+    for solver in ("direct", default_pressure_solver(2, rtol=1e-12)):
+        sol, _ = dam_break_solver(10, pressure_solver=solver)
+        x0 = sol.state.x.copy()
+        for _ in range(20):
+            sol.step()
+        runs.append(sol.state)
+    a, b = runs
+    h = 0.0146
+    assert np.array_equal(a.ids, b.ids) and len(a.ids) == len(x0)
+    assert np.abs(a.x - x0).max() > 0.1 * h  # the column has started to collapse
+    assert np.abs(a.x - b.x).max() < 1e-9 * h
