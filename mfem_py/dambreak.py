@@ -157,10 +157,10 @@ def dam_break_solver(resolution=20, column_width=0.146, column_height=0.292, tan
     alpha-shape volume is the reference of the volume change).
     """
     h = dam_break_scales(resolution, column_width, column_height, g=g)[0]
-    state, domain = dam_break_state(h, column_width, column_height, tank_width)
+    wall = solver_options.pop("wall", "slip")
+    state, walls = dam_break_state(h, column_width, column_height, tank_width, wall=wall)
     fluid = FluidProperties(density=1000.0, viscosity=1.0e-3, gravity=(0.0, -g))
-    solver = FlowSolver(state, fluid, h, domain=domain, wall_top=column_height,
-                        **solver_options)
+    solver = FlowSolver(state, fluid, h, walls=walls, **solver_options)
     return solver, solver.set_initial_pressure()
 
 
@@ -214,7 +214,7 @@ def run_dam_break(out=None, resolution=20, t_end=None, T_end=3.0, column_width=0
               "probe_heights": list(probe_heights),
               **{k: getattr(solver.config, k) for k in ("alpha", "theta", "stabilization", "cfl",
                                                         "dt_max")},
-              "wall": solver.wall, "versions": package_versions(),
+              "wall": solver.walls.describe()[0]["condition"].lower(), "versions": package_versions(),
               "command": " ".join(sys.argv)}
     cols = ["step", "t", "dt", "T", "Z", "tau", "H", "volume", "volume_change_pct",
             "kinetic_energy", "potential_energy", "max_speed", "n_fluid", "cg_iterations",

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["lattice", "jitter", "tank_walls", "dam_break_cloud", "morton_order"]
+__all__ = ["lattice", "fill_box", "fill_polygon", "jitter", "morton_order"]
 
 
 def _count(length, h):
@@ -67,56 +67,49 @@ def jitter(points, h, amplitude=0.25, fixed=None, seed=20021):
     return out + d
 
 
-def tank_walls(width, height, h, layers=1):
-    """Wall nodes of an open rectangular 2-D tank ``[0, width] x [0, height]``.
+def fill_box(lower, upper, h):
+    """Nodes filling the box ``[lower, upper]`` at spacing ≈ ``h``, faces included.
 
-    Walls are the bottom ``y = 0`` and the sides ``x = 0`` and ``x = width``.
-    Layer ``k`` (``k = 0 .. layers-1``) lies at distance ``k*h`` outside the
-    tank, so the first layer is on the walls themselves (MFEM) and further
-    layers serve SPH's fixed-particle wall model.
-
-    Returns
-    -------
-    points : ndarray, shape (N, 2)
-    """
-    if layers < 1:
-        raise ValueError("layers must be >= 1")
-    nx = _count(width, h)
-    ny = _count(height, h)
-    pts = []
-    for k in range(layers):
-        off = k * h
-        xb = -off + h * np.arange(nx + 2 * k + 1)
-        pts.append(np.c_[xb, np.full_like(xb, -off)])
-        ys = h * np.arange(1, ny + 1)
-        pts.append(np.c_[np.full_like(ys, -off), ys])
-        pts.append(np.c_[np.full_like(ys, width + off), ys])
-    return np.concatenate(pts)
-
-
-def dam_break_cloud(column_width=0.146, column_height=0.292, tank_width=0.584,
-                    tank_height=None, h=0.146 / 20):
-    """MFEM dam-break nodes: wall nodes on the tank and a fluid lattice.
-
-    The fluid lattice fills ``[0, column_width] x [0, column_height]``
-    including its edges; its nodes on the walls are wall nodes.
+    Each side of length ``L`` gets ``max(1, round(L/h))`` equal intervals (of
+    exactly ``h`` when ``L`` is a multiple of it), so any box can be filled
+    and nodes lie on its faces (the initial front of a dam-break column is
+    exact).
 
     Returns
     -------
-    points : ndarray, shape (N, 2)
-    is_wall : ndarray of bool, shape (N,)
+    points : ndarray, shape (N, dim)
     """
-    if tank_height is None:
-        tank_height = column_height
-    if column_width > tank_width:
-        raise ValueError("the column is wider than the tank")
-    walls = tank_walls(tank_width, tank_height, h)
-    fluid = lattice([0.0, 0.0], [column_width, column_height], h)
-    inner = (fluid[:, 0] > 0.5 * h) & (fluid[:, 1] > 0.5 * h)
-    fluid = fluid[inner]
-    points = np.concatenate([fluid, walls])
-    is_wall = np.r_[np.zeros(len(fluid), bool), np.ones(len(walls), bool)]
-    return points, is_wall
+    lower, upper = np.asarray(lower, float), np.asarray(upper, float)
+    if not (np.isfinite(h) and h > 0):
+        raise ValueError(f"spacing h must be positive and finite, got {h}")
+    if lower.shape != upper.shape or lower.ndim != 1 or np.any(upper <= lower):
+        raise ValueError(f"a box needs lower < upper of the same length, got {lower}, {upper}")
+    from .walls.geometry import spacing
+    axes = []
+    for lo, hi in zip(lower, upper):
+        m, step = spacing(hi - lo, h)
+        axes.append(lo + step * np.arange(m + 1))
+    grids = np.meshgrid(*axes, indexing="ij")
+    return np.stack([g.ravel() for g in grids], axis=1)
+
+
+def fill_polygon(vertices, h):
+    """Nodes of the lattice of spacing ``h`` inside or on the polygon ``vertices`` (2-D).
+
+    The lattice is anchored at the polygon's lowest-left bounding-box corner.
+    """
+    from matplotlib.path import Path
+    v = np.asarray(vertices, float)
+    if v.ndim != 2 or v.shape[1] != 2 or len(v) < 3:
+        raise ValueError(f"a polygon needs (M >= 3, 2) vertices, got shape {v.shape}")
+    lo, hi = v.min(axis=0), v.max(axis=0)
+    n = np.floor((hi - lo) / h + 1e-9).astype(int)
+    axes = [a + h * np.arange(m + 1) for a, m in zip(lo, n)]
+    gx, gy = np.meshgrid(*axes, indexing="ij")
+    pts = np.column_stack([gx.ravel(), gy.ravel()])
+    inside = Path(v).contains_points(pts, radius=1e-9 * h) | \
+        Path(v[::-1]).contains_points(pts, radius=1e-9 * h)
+    return pts[inside]
 
 
 def morton_order(points, bits=None):

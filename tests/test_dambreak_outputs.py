@@ -101,7 +101,9 @@ def test_dam_break_solver_is_the_examples_solver():
     import numpy as np
     from mfem_py.dambreak import dam_break_solver
     sol, tess0 = dam_break_solver(8)
-    assert sol.h == 0.146 / 8 and sol.wall_top == 0.292
+    assert sol.h == 0.146 / 8
+    # the tank's walls: 4a wide, 2a high (the column height), open top
+    assert np.allclose(sol.walls.walls[0].geometry.vertices, [[0, 0.292], [0, 0], [0.584, 0], [0.584, 0.292]])
     h = 0.146 / 8
     # the t = 0 alpha-shape is the column (a x 2a) plus corner wall triangles of O(h^2)
     assert abs(tess0.volume - 0.146 * 0.292) <= h ** 2

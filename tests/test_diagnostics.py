@@ -5,7 +5,8 @@ import pytest
 from mfem_py.diagnostics import (dimensionless_front, dimensionless_height, fluid_body,
                                  fluid_components, front_position, kinetic_energy,
                                  potential_energy, probe_values, residual_height)
-from mfem_py.geometry import dam_break_cloud, lattice
+from mfem_py.cases import dam_break_state
+from mfem_py.geometry import lattice
 
 H = 0.125  # binary fraction: lattice coordinates are exact
 
@@ -86,7 +87,8 @@ def test_residual_height_band():
 
 def test_dam_break_initial_state():
     a = 0.146
-    pts, wall = dam_break_cloud(h=a / 10)
+    s, _ = dam_break_state(a / 10)
+    pts, wall = s.x, s.is_wall
     x = front_position(pts, ~wall, a / 10)
     assert x == pytest.approx(a, abs=1e-12)
     assert residual_height(pts, ~wall, a / 10) == pytest.approx(2 * a, abs=1e-12)

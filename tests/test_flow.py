@@ -16,21 +16,21 @@ G = 9.81
 
 
 def _tank(h=0.01, H=0.1, jit=0.0):
-    state, domain = tank_state([0.0, 0.0], [2 * H, H], 2 * H, 1.5 * H, h)
+    state, walls = tank_state([0.0, 0.0], [2 * H, H], 2 * H, 1.5 * H, h)
     if jit:
         x = state.x
         inner = state.fluid & (x[:, 1] < H - 0.5 * h) & (x[:, 0] > 0.5 * h) & \
             (x[:, 0] < 2 * H - 0.5 * h)
         state.x = jitter(x, h, jit, fixed=~inner, seed=7919)
-    return state, domain
+    return state, walls
 
 
 @pytest.mark.parametrize("jit", [0.0, 0.25])
 def test_hydrostatic_tank_stays_at_rest(jit):
     # DESIGN 3.3 with the default scheme (theta = 1 + stabilisation), 0.15 s.
     H, h = 0.1, 0.01
-    state, domain = _tank(h, H, jit)
-    sol = FlowSolver(state, FluidProperties(), h, domain=domain, wall_top=1.5 * H)
+    state, walls = _tank(h, H, jit)
+    sol = FlowSolver(state, FluidProperties(), h, walls=walls)
     V0 = sol.set_initial_pressure().volume
     vmax = []
     sol.run(0.15, callback=lambda s, r: vmax.append(r.max_speed))
@@ -49,8 +49,8 @@ def test_lattice_tank_stays_at_rest_to_round_off():
     # by 0.4 s and a jump to 0.02 sqrt(gH) at 0.43 s; relative to the increment
     # the velocities stay at 1e-14 sqrt(gH).
     H, h = 0.1, 0.005
-    state, domain = _tank(h, H)
-    sol = FlowSolver(state, FluidProperties(), h, domain=domain, wall_top=1.5 * H)
+    state, walls = _tank(h, H)
+    sol = FlowSolver(state, FluidProperties(), h, walls=walls)
     sol.set_initial_pressure()
     vmax = []
     sol.run(0.45, callback=lambda s, r: vmax.append(r.max_speed))
@@ -59,8 +59,8 @@ def test_lattice_tank_stays_at_rest_to_round_off():
 
 def test_initial_pressure_is_hydrostatic_in_a_tank():
     H, h = 0.1, 0.01
-    state, domain = _tank(h, H, 0.25)
-    sol = FlowSolver(state, FluidProperties(), h, domain=domain, wall_top=1.5 * H)
+    state, walls = _tank(h, H, 0.25)
+    sol = FlowSolver(state, FluidProperties(), h, walls=walls)
     tess = sol.set_initial_pressure()
     s = sol.state
     wet = tess.in_kept & (s.x[:, 1] <= H + 1e-12)
@@ -82,8 +82,8 @@ def test_stabilization_vanishes_for_linear_pressure():
 def test_dam_break_front_moves_and_volume_is_kept():
     a = 0.146
     h = a / 8
-    state, domain = dam_break_state(h)
-    sol = FlowSolver(state, FluidProperties(), h, domain=domain, wall_top=0.292)
+    state, walls = dam_break_state(h)
+    sol = FlowSolver(state, FluidProperties(), h, walls=walls)
     V0 = sol.set_initial_pressure().volume
     E0 = None
     energies = []
@@ -105,8 +105,8 @@ def test_dam_break_front_moves_and_volume_is_kept():
 
 
 def test_nan_during_run_stops_with_step_and_time():
-    state, domain = _tank()
-    sol = FlowSolver(state, FluidProperties(), 0.01, domain=domain, wall_top=0.15)
+    state, walls = _tank()
+    sol = FlowSolver(state, FluidProperties(), 0.01, walls=walls)
     sol.set_initial_pressure()
     sol.run(0.002)
     sol.state.p[5] = np.nan
@@ -115,7 +115,7 @@ def test_nan_during_run_stops_with_step_and_time():
 
 
 def test_incurable_inversion_stops_with_error():
-    state, domain = _tank(h=0.025)
+    state, walls = _tank(h=0.025)
     v = np.zeros_like(state.x)
     # an interior node (column 3, row 2 of the 7 x 4 fluid lattice) shot sideways
     # through its neighbours
@@ -125,15 +125,15 @@ def test_incurable_inversion_stops_with_error():
     v[fl[np.argmin(np.linalg.norm(state.x[fl] - (0.125, 0.075), axis=1))]] = (-40.0, 0.0)
     state.v = v
     # two neighbours that swap places within one CFL step (C = 1): no halving allowed
-    sol = FlowSolver(state, FluidProperties(), 0.025, domain=domain, wall_top=0.15, cfl=1.0,
+    sol = FlowSolver(state, FluidProperties(), 0.025, walls=walls, cfl=1.0,
                      dt_max=1e-2, max_halvings=0)
     with pytest.raises(FlowError, match="invert at step 1"):
         sol.step()
 
 
 def test_requested_dt_above_cfl_is_clamped(caplog):
-    state, domain = _tank()
-    sol = FlowSolver(state, FluidProperties(), 0.01, domain=domain, wall_top=0.15, dt_max=1e-3)
+    state, walls = _tank()
+    sol = FlowSolver(state, FluidProperties(), 0.01, walls=walls, dt_max=1e-3)
     sol.set_initial_pressure()
     with caplog.at_level(logging.WARNING, logger="mfem_py.flow"):
         rec = sol.step(0.5)
@@ -143,17 +143,17 @@ def test_requested_dt_above_cfl_is_clamped(caplog):
 
 def _tank_with_a_node_near(offset):
     """The test tank plus one fluid node at ``offset`` from its 30th fluid node."""
-    state, domain = _tank()
+    state, walls = _tank()
     k = np.flatnonzero(state.fluid)[30]
     st = ParticleState.from_points(np.vstack([state.x, state.x[k] + offset]),
                                    np.r_[state.is_wall, False],
                                    np.vstack([state.wall_normal, [0.0, 0.0]]))
-    return st, domain
+    return st, walls
 
 
 def test_coincident_nodes_are_merged_not_raised(caplog):
-    st, domain = _tank_with_a_node_near([0.0, 0.0])
-    sol = FlowSolver(st, FluidProperties(), 0.01, domain=domain, wall_top=0.15)
+    st, walls = _tank_with_a_node_near([0.0, 0.0])
+    sol = FlowSolver(st, FluidProperties(), 0.01, walls=walls)
     with caplog.at_level(logging.INFO, logger="mfem_py.flow"):
         rec = sol.step(1e-4)
     assert rec.merged == 1 and len(sol.state.ids) == len(st.ids) - 1
@@ -163,10 +163,10 @@ def test_coincident_nodes_are_merged_not_raised(caplog):
 def test_near_coincident_nodes_found_by_the_tessellation_are_merged(caplog):
     # 1e-8 h apart: Qhull keeps both (above round-off), the shortest Delaunay
     # edge reveals the pair (below merge_tol * h) and it is merged.
-    st, domain = _tank_with_a_node_near([1e-10, 0.0])
+    st, walls = _tank_with_a_node_near([1e-10, 0.0])
     tess = Tessellation(st.x, alpha=1.25, h=0.01, is_wall=st.is_wall)
     assert tess.min_edge == pytest.approx(1e-10, rel=1e-3)
-    sol = FlowSolver(st, FluidProperties(), 0.01, domain=domain, wall_top=0.15)
+    sol = FlowSolver(st, FluidProperties(), 0.01, walls=walls)
     with caplog.at_level(logging.INFO, logger="mfem_py.flow"):
         rec = sol.step(1e-4)
     assert rec.merged == 1 and len(sol.state.ids) == len(st.ids) - 1
@@ -176,13 +176,13 @@ def test_near_coincident_nodes_found_by_the_tessellation_are_merged(caplog):
 
 def test_nodes_leaving_the_tank_are_removed_and_counted():
     H, h = 0.1, 0.01
-    state, domain = _tank(h, H)
+    state, walls = _tank(h, H)
     # a droplet above the right wall top, flying outwards
     st = ParticleState.from_points(np.vstack([state.x, [0.2 - 0.001, 0.2]]),
                                    np.r_[state.is_wall, False],
                                    np.vstack([state.wall_normal, [0.0, 0.0]]),
                                    velocity=np.vstack([state.v, [3.0, 0.0]]))
-    sol = FlowSolver(st, FluidProperties(), h, domain=domain, wall_top=1.5 * H)
+    sol = FlowSolver(st, FluidProperties(), h, walls=walls)
     sol.set_initial_pressure()
     sol.run(0.003)
     assert sol.counters.removed == 1
@@ -205,7 +205,6 @@ def test_bad_fluid_properties(kw, match):
     (dict(h=0.0), "h must be positive"),
     (dict(h=-0.01), "h must be positive"),
     (dict(theta=1.5), "theta"),
-    (dict(wall="sticky"), "wall"),
     (dict(alpha=0.0), "alpha"),
     (dict(delaunay="cgal"), "delaunay backend"),
     (dict(cfl=1.5), "cfl"),
@@ -217,8 +216,8 @@ def test_bad_fluid_properties(kw, match):
     (dict(pressure_solver="petsc"), "unknown linear solver"),
 ])
 def test_bad_solver_parameters(kw, match):
-    state, domain = _tank()
-    args = dict(h=0.01, domain=domain)
+    state, walls = _tank()
+    args = dict(h=0.01, walls=walls)
     args.update(kw)
     with pytest.raises(ValueError, match=match):
         FlowSolver(state, FluidProperties(), **args)
@@ -226,36 +225,41 @@ def test_bad_solver_parameters(kw, match):
 
 @pytest.mark.parametrize("kw", [dict(cfl="0.2"), dict(h="0.01"), dict(insert_every=1.5)])
 def test_solver_parameters_of_the_wrong_type(kw):
-    state, domain = _tank()
-    args = dict(h=0.01, domain=domain)
+    state, walls = _tank()
+    args = dict(h=0.01, walls=walls)
     args.update(kw)
     with pytest.raises(TypeError, match=next(iter(kw))):
         FlowSolver(state, FluidProperties(), **args)
 
 
+def test_unknown_wall_condition_is_named():
+    with pytest.raises(ValueError, match="wall must be one of"):
+        tank_state([0.0, 0.0], [0.1, 0.1], 0.2, 0.15, 0.01, wall="sticky")
+
+
 def test_fluid_outside_tank_at_start_rejected():
-    state, domain = _tank()
+    state, walls = _tank()
     state.x[np.flatnonzero(state.fluid)[0]] = (-0.05, 0.05)
     with pytest.raises(ValueError, match="outside the domain at the start"):
-        FlowSolver(state, FluidProperties(), 0.01, domain=domain)
+        FlowSolver(state, FluidProperties(), 0.01, walls=walls)
 
 
 def test_gravity_dimension_must_match():
-    state, domain = _tank()
+    state, walls = _tank()
     with pytest.raises(ValueError, match="gravity has 3 components"):
-        FlowSolver(state, FluidProperties(gravity=(0, 0, -9.81)), 0.01, domain=domain)
+        FlowSolver(state, FluidProperties(gravity=(0, 0, -9.81)), 0.01, walls=walls)
 
 
 def test_time_step_collapse_stops_the_run():
-    state, domain = _tank()
+    state, walls = _tank()
     state.v[np.flatnonzero(state.fluid)[3]] = (0.0, 3e3)  # a runaway node
-    sol = FlowSolver(state, FluidProperties(), 0.01, domain=domain, wall_top=0.15, dt_min=1e-6)
+    sol = FlowSolver(state, FluidProperties(), 0.01, walls=walls, dt_min=1e-6)
     with pytest.raises(FlowError, match="time step collapsed.*step 1"):
         sol.step()
 
 
 def test_node_removal_merges_close_fluid_pairs_and_drops_fluid_next_to_walls():
-    state, domain = _tank()
+    state, walls = _tank()
     fl = np.flatnonzero(state.fluid)
     a, b = fl[40], fl[41]                 # vertical neighbours h apart, interior
     x = state.x.copy()
@@ -265,7 +269,7 @@ def test_node_removal_merges_close_fluid_pairs_and_drops_fluid_next_to_walls():
     st = ParticleState.from_points(np.vstack([x, extra]), np.r_[state.is_wall, False],
                                    np.vstack([state.wall_normal, [0.0, 0.0]]))
     st.v[a], st.v[b] = (0.1, 0.0), (0.3, 0.0)
-    sol = FlowSolver(st, FluidProperties(), 0.01, domain=domain, wall_top=0.15, remove_gamma=0.3,
+    sol = FlowSolver(st, FluidProperties(), 0.01, walls=walls, remove_gamma=0.3,
                      insert_omega=None)
     from mfem_py.flow.nodes import remove_close
     s, n = remove_close(sol.state, 0.3 * 0.01)
@@ -326,18 +330,18 @@ def test_runs_are_bitwise_reproducible():
 
 def _holed_tank():
     """A tank at rest with three interior fluid nodes taken out: a big element."""
-    state, domain = _tank()
+    state, walls = _tank()
     fl = np.flatnonzero(state.fluid & (np.abs(state.x[:, 0] - 0.1) < 0.011)
                         & (np.abs(state.x[:, 1] - 0.05) < 0.001))
     assert len(fl) == 3
-    return state.subset(np.setdiff1d(np.arange(len(state.ids)), fl)), domain
+    return state.subset(np.setdiff1d(np.arange(len(state.ids)), fl)), walls
 
 
 def test_node_insertion_sites_interpolate_linear_fields_exactly():
     # Laplace shape functions reproduce linear fields: the inserted node's state
     # is the field at the element centroid, moved with that velocity.
-    state, domain = _holed_tank()
-    sol = FlowSolver(state, FluidProperties(), 0.01, domain=domain, wall_top=0.15)
+    state, walls = _holed_tank()
+    sol = FlowSolver(state, FluidProperties(), 0.01, walls=walls)
     tess = sol.tessellate()
     sites = insertion_sites(tess, state.is_wall, 0.01 ** 2)
     assert sites is not None
@@ -355,9 +359,9 @@ def test_node_insertion_sites_interpolate_linear_fields_exactly():
 
 
 def test_node_insertion_fills_the_hole():
-    state, domain = _holed_tank()
+    state, walls = _holed_tank()
     n0 = len(state.ids)
-    sol = FlowSolver(state, FluidProperties(), 0.01, domain=domain, wall_top=0.15)
+    sol = FlowSolver(state, FluidProperties(), 0.01, walls=walls)
     sol.set_initial_pressure()
     rec = sol.step()
     k = sol.counters.inserted
@@ -376,8 +380,8 @@ def test_node_insertion_fills_the_hole():
 
 
 def test_wall_averager_is_the_mean_over_fluid_neighbours_per_shared_simplex():
-    state, domain = _tank()
-    sol = FlowSolver(state, FluidProperties(), 0.01, domain=domain, wall_top=0.15)
+    state, walls = _tank()
+    sol = FlowSolver(state, FluidProperties(), 0.01, walls=walls)
     tess = sol.tessellate()
     rng = np.random.default_rng(12)
     v = rng.standard_normal(state.x.shape)
@@ -398,8 +402,8 @@ def test_wall_averager_is_the_mean_over_fluid_neighbours_per_shared_simplex():
 
 
 def test_inversion_check_counts_sound_elements_only():
-    state, domain = _tank(h=0.025)
-    sol = FlowSolver(state, FluidProperties(), 0.025, domain=domain, wall_top=0.15)
+    state, walls = _tank(h=0.025)
+    sol = FlowSolver(state, FluidProperties(), 0.025, walls=walls)
     tess = sol.tessellate()
     count = inversion_counter(tess, state.is_wall, 0.025, 0.01)
     disp = np.zeros_like(state.x)
@@ -441,8 +445,8 @@ def test_pinned_cluster_gives_a_nonsingular_pressure_system():
     # a tank at rest with a 2x2 pocket of fluid nodes walled in at the far corner
     from mfem_py.flow import floating_pins
     from mfem_py.assembly import Assembler
-    state, domain = _tank()
-    sol = FlowSolver(state, FluidProperties(), 0.01, domain=domain, wall_top=0.15)
+    state, walls = _tank()
+    sol = FlowSolver(state, FluidProperties(), 0.01, walls=walls)
     tess = sol.tessellate()
     K = Assembler(tess).K()
     fixed = tess.free_surface | ~tess.in_kept
@@ -498,8 +502,8 @@ def test_floor_under_a_one_node_film_gets_the_film_pressure(mode):
 
 def test_floor_under_deep_fluid_is_not_film():
     # the tank at rest: every floor node has an interior fluid neighbour
-    state, domain = _tank()
-    sol = FlowSolver(state, FluidProperties(), 0.01, domain=domain, wall_top=0.15)
+    state, walls = _tank()
+    sol = FlowSolver(state, FluidProperties(), 0.01, walls=walls)
     tess = sol.tessellate()
     film, _ = floor_film(tess, wall_fluid_pairs(tess, state.is_wall), state, (0.0, 1.0),
                          1000.0 * G)

@@ -11,12 +11,13 @@ import pytest  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from PIL import Image  # noqa: E402
 
-from mfem_py.geometry import dam_break_cloud  # noqa: E402
+from mfem_py.cases import dam_break_state  # noqa: E402
 from mfem_py.plot import make_gif, plot_front_comparison, plot_snapshot  # noqa: E402
 
 
 def _state(h=0.146 / 6):
-    pts, wall = dam_break_cloud(h=h)
+    s, _ = dam_break_state(h)
+    pts, wall = s.x, s.is_wall
     p = 1000.0 * 9.81 * (0.292 - pts[:, 1])
     return pts, p, ~wall
 

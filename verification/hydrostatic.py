@@ -52,14 +52,14 @@ def run_case(depth=0.1, resolution=20, t_end=1.0, jitter_amplitude=0.0, seed=409
     """Run one hydrostatic tank; returns a dict of the measured figures and time series."""
     H = depth
     h = H / resolution
-    state, domain = tank_state([0.0, 0.0], [2 * H, H], 2 * H, 1.5 * H, h)
+    state, walls = tank_state([0.0, 0.0], [2 * H, H], 2 * H, 1.5 * H, h)
     if jitter_amplitude > 0:
         x = state.x
         inner = state.fluid & (x[:, 1] < H - 0.5 * h) & (x[:, 0] > 0.5 * h) & \
             (x[:, 0] < 2 * H - 0.5 * h)
         state.x = jitter(x, h, jitter_amplitude, fixed=~inner, seed=seed)
     solver = FlowSolver(state, FluidProperties(density=RHO, viscosity=1e-3, gravity=(0.0, -G)),
-                        h, domain=domain, wall_top=1.5 * H, **scheme)
+                        h, walls=walls, **scheme)
     tess0 = solver.set_initial_pressure()
     V0 = tess0.volume
     series = {"t": [], "p_bottom": [], "v_max": [], "volume": []}

@@ -10,6 +10,7 @@ import numpy as np
 from ..assembly import Assembler, divergence
 from ..solvers import Condensation, default_pressure_solver, linear_solver
 from ..tessellation import Tessellation, delaunay_backend
+from ..walls import Walls
 from . import boundary, nodes
 from .config import FlowConfig, FluidProperties
 from .operators import floating_pins, initial_pressure, stabilized_pressure_matrix, \
@@ -104,17 +105,12 @@ class FlowSolver:
     config : FlowConfig or float
         The numerical parameters, or the node spacing ``h`` (m) with the
         other parameters of :class:`FlowConfig` as keyword ``options``.
-    wall : {"slip", "noslip"}
-        Wall condition: tangential mean velocity of the fluid neighbours
-        (kinematic slip, ``v·n = 0``) or zero velocity.
-    domain : tuple of array_like, optional
-        ``(lower, upper)`` box; fluid nodes leaving it are removed (``inf``
-        for an open side).
-    wall_top : float
-        Height of the top of the side walls: a fluid node outside ``domain``
-        below it has crossed a wall by a numerical error (the normal part
-        of its step is undone, its normal velocity zeroed); above it, it has
-        left the tank and is removed.
+    walls : Walls, optional
+        The walls that the wall nodes belong to (``state.wall_id``): their
+        conditions set the wall velocities and pressure rules, their
+        geometry keeps fluid nodes out (a move that crosses a wall keeps
+        only its tangential part) and their domain removes fluid nodes that
+        left the case. Default: one free-slip wall without geometry.
     pressure_solver : LinearSolver or str or tuple, optional
         Strategy of the pressure solve (:func:`mfem_py.solvers.linear_solver`);
         default :func:`mfem_py.solvers.default_pressure_solver`.
@@ -124,8 +120,8 @@ class FlowSolver:
         :class:`FlowConfig` parameters when ``config`` is ``h``.
     """
 
-    def __init__(self, state, fluid, config=None, *, h=None, wall="slip", domain=None,
-                 wall_top=np.inf, pressure_solver=None, **options):
+    def __init__(self, state, fluid, config=None, *, h=None, walls=None, pressure_solver=None,
+                 **options):
         if not isinstance(config, FlowConfig):
             if config is not None and h is not None:
                 raise TypeError("give the spacing once: config=h or h=...")
@@ -143,17 +139,15 @@ class FlowSolver:
         if len(fluid.gravity) != d:
             raise ValueError(f"gravity has {len(fluid.gravity)} components, points are {d}-D")
         delaunay_backend(d, config.delaunay)  # a clear error for a bad backend now
-        if wall not in ("slip", "noslip"):
-            raise ValueError(f"wall must be 'slip' or 'noslip', got {wall!r}")
-        self.wall = wall
-        self.wall_top = float(wall_top)
-        self.domain = None
-        if domain is not None:
-            self.domain = tuple(np.asarray(b, float) for b in domain)
-            out = self._outside(state.x) & state.fluid
-            if out.any():
-                raise ValueError(f"{int(out.sum())} fluid node(s) lie outside the domain at the "
-                                 f"start, first ids {state.ids[out][:5].tolist()}")
+        self.walls = Walls.unbounded() if walls is None else walls
+        if not isinstance(self.walls, Walls):
+            raise TypeError(f"walls must be a mfem_py.walls.Walls, got {type(walls).__name__}")
+        if state.is_wall.any() and state.wall_id.max() >= len(self.walls):
+            raise ValueError(f"wall_id {state.wall_id.max()} given for {len(self.walls)} wall(s)")
+        out = (self.walls.escaped(state.x) | self.walls.solid(state.x)) & state.fluid
+        if out.any():
+            raise ValueError(f"{int(out.sum())} fluid node(s) lie outside the domain at the "
+                             f"start, first ids {state.ids[out][:5].tolist()}")
         nrm = np.linalg.norm(state.wall_normal, axis=1)
         with np.errstate(invalid="ignore", divide="ignore"):
             state.wall_normal = np.where(nrm[:, None] > 0, state.wall_normal / nrm[:, None], 0.0)
@@ -179,10 +173,6 @@ class FlowSolver:
     def h(self):
         """Node spacing (m)."""
         return self.config.h
-
-    def _outside(self, x):
-        lo, hi = self.domain
-        return np.any((x < lo) | (x > hi), axis=1)
 
     def tessellate(self, validate=True):
         """Tessellation of the current nodes (alpha-shape with walls)."""
@@ -283,13 +273,17 @@ class FlowSolver:
         line), the film pressure under one-node films, ``p = 0`` at the top of
         clusters without a free surface.
         """
-        s, tess = self.state, step.tess
+        s, tess, walls = self.state, step.tess, self.walls
         step.active = tess.in_kept
-        p_zero = tess.free_surface | tess.contact_nodes(self._up, s.wall_normal)
+        contact = tess.contact_nodes(self._up, s.wall_normal)
+        p_zero = tess.free_surface | (contact & walls.condition_mask(s.wall_id, "contact_line"))
         pairs = boundary.wall_fluid_pairs(tess, s.is_wall)
         rho_g = self.fluid.density * float(np.linalg.norm(self._gravity))
         film, step.p_film = boundary.floor_film(tess, pairs, s, self._up, rho_g,
                                                 self.config.floor_film)
+        film &= walls.condition_mask(s.wall_id, "floor_film")
+        if step.p_film is not None:
+            step.p_film = np.where(film, step.p_film, 0.0)
         p_zero |= film
         pins = floating_pins(step.K, p_zero | ~step.active, s.x @ self._up)
         if pins.size:
@@ -297,22 +291,27 @@ class FlowSolver:
             logger.info("step %d: p = 0 at the top node of %d cluster(s) without a free "
                         "surface", self.step_count + 1, pins.size)
         step.p_zero = p_zero
-        step.averager = boundary.wall_averager(pairs, s.is_wall) if self.wall == "slip" \
-            else None
+        uses_mean = any(w.condition.uses_fluid_mean for w in walls)
+        step.averager = boundary.wall_averager(pairs, s.is_wall) if uses_mean else None
 
-    def _apply_walls(self, v, averager):
-        """Wall velocities: zero (no-slip) or the tangential mean of fluid neighbours (slip)."""
+    def _apply_walls(self, v, averager, t):
+        """The wall nodes' velocities at time ``t``, set by their walls' conditions."""
         s = self.state
         w = s.is_wall
-        if self.wall == "noslip":
-            v[w] = 0.0
+        if not w.any():
             return v
-        n = s.wall_normal[w]
-        vw = averager(v)
-        vw -= np.sum(vw * n, axis=1)[:, None] * n
-        vw[np.all(n == 0, axis=1)] = 0.0
-        v[w] = vw
+        mean = None if averager is None else averager(v)
+        v[w] = self.walls.velocities(t, s.wall_id[w], s.wall_normal[w], mean)
         return v
+
+    def _displacement(self, v_new, dt):
+        """Node displacements of a step: fluid ``dt v``, moving walls their rigid motion."""
+        s = self.state
+        disp = np.where(s.fluid[:, None], dt * v_new, 0.0)
+        if self.walls.moving:
+            w = s.is_wall
+            disp[w] = self.walls.displacement(s.wall_id[w], self.t, self.t + dt, disp.shape[1])
+        return disp
 
     def _solve_step(self, step, dt):
         """Phases 4-6: predictor, pressure, correction; ``dt`` halved while elements invert.
@@ -338,11 +337,12 @@ class FlowSolver:
         self.pressure_solver.setup(cond.matrix, cond.condense(K) if Kpress is not K else None)
         self.timings["pressure_setup"] += self.pressure_solver.setup_time
         inverted = boundary.inversion_counter(step.tess, s.is_wall, c.h, c.inversion_tol)
-        fluid, iso = s.fluid, s.fluid & ~active
+        iso = s.fluid & ~active
         for halvings in range(c.max_halvings + 1):
             v_star = viscous_predictor(s.v, Kv, Kdiag, ML, mu / rho, dt, acc)
             v_star[~active] = 0.0
-            v_star = self._apply_walls(v_star, step.averager)
+            t_wall = self.t + 0.5 * dt
+            v_star = self._apply_walls(v_star, step.averager, t_wall)
             rhs = -(rho / dt) * divergence(G, v_star) + rhs_old
             x, info = self.pressure_solver.solve(cond.rhs(rhs))
             dp = cond.expand(x)
@@ -351,12 +351,12 @@ class FlowSolver:
             corr = np.column_stack([G[k] @ dp for k in range(d)]) / ML_safe
             v_new = v_star - (dt / rho) * corr
             v_new[~active] = 0.0
-            v_new = self._apply_walls(v_new, step.averager)
+            v_new = self._apply_walls(v_new, step.averager, t_wall)
             v_new[iso] = s.v[iso] + dt * g
             if not (np.all(np.isfinite(v_new)) and np.all(np.isfinite(p_new))):
                 raise FlowError(f"NaN/inf in the solution at step {self.step_count + 1}, "
                                 f"t = {self.t:.6g} s")
-            disp = np.where(fluid[:, None], dt * v_new, 0.0)
+            disp = self._displacement(v_new, dt)
             n_inv = inverted(disp)
             if n_inv == 0:
                 return dt, v_new, p_new, disp, info, halvings
@@ -370,7 +370,7 @@ class FlowSolver:
                         f"(dt = {dt:.3e} s)")
 
     def _move(self, step, v_new, p_new, disp):
-        """Phase 7: the new velocities and pressures; fluid nodes move by ``disp``."""
+        """Phase 7: the new velocities and pressures; nodes move by ``disp``."""
         s = self.state
         s.v = v_new
         s.p = np.where(step.active, p_new, 0.0)
@@ -380,7 +380,10 @@ class FlowSolver:
         """Phase 8: inserted nodes join, wall crossings are undone, escaped nodes removed.
 
         The inserted nodes join at the end of the step (one tessellation per
-        step), with their state interpolated from this step's result.
+        step), with their state interpolated from this step's result. A
+        fluid node whose move crossed a wall keeps only the tangential part
+        of it (:meth:`~mfem_py.walls.Walls.keep_out`); one outside the
+        walls' domain has left the case and is removed.
         Returns ``(removed, corrected)``.
         """
         s = self.state
@@ -394,21 +397,15 @@ class FlowSolver:
             fluid_now = np.r_[fluid_now, np.ones(len(xn), bool)]
             disp = np.vstack([disp, dt * vn])
         removed = corrected = 0
-        if self.domain is None:
-            return removed, corrected
-        out = self._outside(s.x) & fluid_now
-        back = out & (s.x[:, -1] <= self.wall_top)
+        f = np.flatnonzero(fluid_now)
+        x1, v1 = s.x[f], s.v[f]
+        back = self.walls.keep_out(x1 - disp[f], x1, v1, self.t, self.t + dt)
         if back.any():
             corrected = int(back.sum())
-            lo, hi = self.domain
-            xb, x0b, vb = s.x[back], s.x[back] - disp[back], s.v[back]
-            crossed = (xb < lo) | (xb > hi)
-            xb[crossed] = x0b[crossed]
-            vb[crossed] = 0.0
-            s.x[back], s.v[back] = xb, vb
+            s.x[f], s.v[f] = x1, v1
             logger.info("step %d: %d fluid node(s) would cross a wall; normal motion undone",
                         self.step_count + 1, corrected)
-            out &= ~back
+        out = self.walls.escaped(s.x) & fluid_now
         if out.any():
             removed = int(out.sum())
             logger.warning("step %d: %d fluid node(s) left the domain and were removed "

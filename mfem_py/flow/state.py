@@ -26,6 +26,10 @@ class ParticleState:
     wall_normal : ndarray, shape (N, dim)
         Unit inward normal of wall nodes for the slip condition; zero rows
         (fluid nodes, wall corners) mean "no slip direction".
+    wall_id : ndarray of int, shape (N,), optional
+        Index of each wall node's wall in the case's
+        :class:`~mfem_py.walls.Walls`, -1 for fluid nodes (default: wall 0
+        for every wall node).
     """
 
     ids: np.ndarray
@@ -34,6 +38,7 @@ class ParticleState:
     p: np.ndarray
     is_wall: np.ndarray
     wall_normal: np.ndarray
+    wall_id: np.ndarray = None
 
     def __post_init__(self):
         n = len(self.ids)
@@ -48,9 +53,13 @@ class ParticleState:
                 raise ValueError(f"{name} must have shape {shape}, got {got}")
         if n and len(np.unique(self.ids)) != n:
             raise ValueError("ids must be unique")
+        if self.wall_id is None:
+            self.wall_id = np.where(self.is_wall, 0, -1)
+        elif np.shape(self.wall_id) != (n,) or np.any((self.wall_id >= 0) != self.is_wall):
+            raise ValueError("wall_id must have shape (N,), >= 0 exactly on wall nodes")
 
     @classmethod
-    def from_points(cls, points, is_wall, wall_normal=None, velocity=None):
+    def from_points(cls, points, is_wall, wall_normal=None, velocity=None, wall_id=None):
         """State at rest (or with ``velocity``), ids ``0..N-1``, zero pressure."""
         x = as_points(points)
         n, d = x.shape
@@ -63,7 +72,25 @@ class ParticleState:
         v = np.zeros((n, d)) if velocity is None else np.array(velocity, float)
         if v.shape != (n, d) or not np.all(np.isfinite(v)):
             raise ValueError(f"velocity must be a finite ({n}, {d}) array")
-        return cls(np.arange(n), x.copy(), v, np.zeros(n), is_wall.copy(), wn.copy())
+        return cls(np.arange(n), x.copy(), v, np.zeros(n), is_wall.copy(), wn.copy(),
+                   None if wall_id is None else np.asarray(wall_id, np.int64).copy())
+
+    @classmethod
+    def from_walls(cls, walls, fluid_points, h):
+        """Fluid nodes first, then the walls' nodes at spacing ``h``, at rest.
+
+        Fluid points within ``h/2`` of a wall or inside an obstacle are left
+        out (the wall nodes stand there).
+        """
+        xw, nw, wid = walls.nodes(h)
+        xf = as_points(fluid_points)
+        drop = (walls.distance(xf)[0] < 0.5 * h) | walls.solid(xf)
+        xf = xf[~drop]
+        n_f = len(xf)
+        return cls.from_points(np.concatenate([xf, xw]),
+                               np.r_[np.zeros(n_f, bool), np.ones(len(xw), bool)],
+                               np.concatenate([np.zeros_like(xf), nw]),
+                               wall_id=np.r_[np.full(n_f, -1), wid])
 
     @property
     def fluid(self):
@@ -73,7 +100,7 @@ class ParticleState:
     def subset(self, keep):
         """The state restricted to the nodes ``keep`` (bool mask or indices)."""
         return ParticleState(self.ids[keep], self.x[keep], self.v[keep], self.p[keep],
-                             self.is_wall[keep], self.wall_normal[keep])
+                             self.is_wall[keep], self.wall_normal[keep], self.wall_id[keep])
 
     def append_fluid(self, x, v, p):
         """The state with fluid nodes appended (new ids above the largest)."""
@@ -82,4 +109,4 @@ class ParticleState:
         return ParticleState(
             np.r_[self.ids, start + np.arange(k)], np.vstack([self.x, x]),
             np.vstack([self.v, v]), np.r_[self.p, p], np.r_[self.is_wall, np.zeros(k, bool)],
-            np.vstack([self.wall_normal, np.zeros((k, d))]))
+            np.vstack([self.wall_normal, np.zeros((k, d))]), np.r_[self.wall_id, np.full(k, -1)])
