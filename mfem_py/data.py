@@ -1,8 +1,8 @@
 """Experimental reference data for the dam-break verification (DESIGN 3.2).
 
-The CSV files ship inside the package (``mfem_py/reference_data/``, read via
-:mod:`importlib.resources`) and are also kept, with the same comment
-headers giving their sources, in ``verification/data/``.
+The CSV files ship once, inside the package (``mfem_py/reference_data/``,
+read via :mod:`importlib.resources`), each with the comment lines that give
+its source and units; ``mfem_py/reference_data/README.md`` lists them.
 
 Dimensionless variables (column of width ``a`` and height ``n^2 a``, here
 ``n^2 = 2``):
@@ -11,7 +11,10 @@ Dimensionless variables (column of width ``a`` and height ``n^2 a``, here
 * residual height ``H = h / (n^2 a)`` against ``tau = t sqrt(g / a)``.
 
 Sources: Martin & Moyce (1952), Phil. Trans. R. Soc. A 244:312-324 (Tables 2
-and 6, Figure 3); Koshizuka & Oka (1996), Nucl. Sci. Eng. 123:421-434.
+and 6, Figure 3); Koshizuka & Oka (1996), Nucl. Sci. Eng. 123:421-434;
+Lobovský et al. (2014), J. Fluids Struct. 48:407-434 (H = 0.3 m column 0.6 m
+long in a 1.61 m tank: wall pressure at sensor 1, water levels H1 and H3,
+``T = t sqrt(g/H)``).
 
 >>> T, Z = load_martin_moyce_front()
 >>> float(T[0]), float(Z[0])
@@ -33,6 +36,8 @@ __all__ = [
     "load_martin_moyce_front",
     "load_martin_moyce_height",
     "load_koshizuka_oka_front",
+    "load_lobovsky_pressure",
+    "load_lobovsky_level",
 ]
 
 #: Shipped reference files, by short key.
@@ -42,6 +47,9 @@ REFERENCE_FILES = {
     "martin_moyce_fig3_a2.25in": "martin_moyce_1952_n2_2_a2.25in_fig3.csv",
     "martin_moyce_fig3_a1.125in": "martin_moyce_1952_n2_2_a1.125in_fig3.csv",
     "koshizuka_oka_front": "koshizuka_oka_1996_front.csv",
+    "lobovsky_pressure_sensor1": "lobovsky_2014_h300_pressure_sensor1.csv",
+    "lobovsky_level_h1": "lobovsky_2014_h300_water_level_h1.csv",
+    "lobovsky_level_h3": "lobovsky_2014_h300_water_level_h3.csv",
 }
 
 _PACKAGE_DIR = "reference_data"
@@ -154,3 +162,36 @@ def load_koshizuka_oka_front():
     cols, _ = read_reference("koshizuka_oka_front")
     return cols["T"], cols["Z"]
 
+
+
+def load_lobovsky_pressure():
+    """Lobovský et al. (2014) pressure at sensor 1 (far wall, about 3 mm above the floor).
+
+    Returns
+    -------
+    T : ndarray
+        ``t sqrt(g / H)``, ``H = 0.3 m``.
+    P : ndarray
+        ``p / (ρ g H)`` (block means of the original samples).
+    P_max : ndarray
+        Block maxima (the peaks).
+    """
+    cols, _ = read_reference("lobovsky_pressure_sensor1")
+    return cols["T"], cols["P"], cols["P_max"]
+
+
+def load_lobovsky_level(gauge):
+    """Lobovský et al. (2014) water level at gauge ``"H1"`` (x = 0.300 m) or ``"H3"`` (x = 1.114 m).
+
+    Returns
+    -------
+    T : ndarray
+        ``t sqrt(g / H)``.
+    W : ndarray
+        Water level over ``H = 0.3 m``.
+    """
+    key = str(gauge).lower()
+    if key not in ("h1", "h3"):
+        raise ValueError(f"Lobovsky water-level gauges are 'H1' and 'H3', not {gauge!r}")
+    cols, _ = read_reference(f"lobovsky_level_{key}")
+    return cols["T"], cols["W"]

@@ -58,13 +58,24 @@ def test_comments_and_unknown():
         data.read_reference("no_such_file.csv")
 
 
-def test_package_copies_match_verification_data():
+def test_shipped_files_carry_their_source_and_parse():
     names = data.reference_files()
     assert set(names) == set(data.REFERENCE_FILES.values())
     for name in names:
         shipped = (ROOT / "mfem_py" / "reference_data" / name).read_text()
-        kept = (ROOT / "verification" / "data" / name).read_text()
-        assert shipped == kept
         assert shipped.startswith("# ")  # comment header kept
-        cols = read_csv(ROOT / "verification" / "data" / name)
+        cols = read_csv(ROOT / "mfem_py" / "reference_data" / name)
         assert all(np.isfinite(c).all() for c in cols.values())
+
+
+def test_lobovsky_data():
+    T, P, Pmax = data.load_lobovsky_pressure()
+    assert np.all(np.diff(T) > 0) and np.all(Pmax >= P - 1e-12)
+    # the first impact on the far wall: p > 0.5 rho g H first at T = 2.4-2.5
+    assert 2.3 < T[np.argmax(P > 0.5)] < 2.6
+    for g in ("H1", "h3"):
+        T, W = data.load_lobovsky_level(g)
+        assert W[0] == pytest.approx(1.0 if g == "H1" else 0.0, abs=0.02)
+    with pytest.raises(ValueError, match="H1"):
+        data.load_lobovsky_level("H2")
+
