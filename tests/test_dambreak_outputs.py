@@ -74,7 +74,10 @@ def test_cli_runs_and_reports(tmp_path, capsys):
 
 
 def test_cli_rejects_bad_resolution(capsys):
-    assert main(["dam-break", "--resolution", "0"]) == 2
+    with pytest.raises(SystemExit) as e:
+        main(["dam-break", "--resolution", "0"])
+    assert e.value.code == 2
+    assert "error: argument --resolution: 0 is not a finite value >= 2" in capsys.readouterr().err
 
 
 def test_failed_run_keeps_outputs(tmp_path, monkeypatch):
@@ -102,14 +105,18 @@ def test_dam_break_solver_is_the_examples_solver():
     from mfem_py.dambreak import dam_break_solver
     sol, tess0 = dam_break_solver(8)
     assert sol.h == 0.146 / 8
-    # the tank's walls: 4a wide, 2a high (the column height), open top
-    assert np.allclose(sol.walls.walls[0].geometry.vertices, [[0, 0.292], [0, 0], [0.584, 0], [0.584, 0.292]])
+    # the tank's walls: 4a wide, 4a high (twice the column), open top
+    assert np.allclose(sol.walls.walls[0].geometry.vertices,
+                       [[0, 0.584], [0, 0], [0.584, 0], [0.584, 0.584]])
     h = 0.146 / 8
     # the t = 0 alpha-shape is the column (a x 2a) plus corner wall triangles of O(h^2)
     assert abs(tess0.volume - 0.146 * 0.292) <= h ** 2
     # the rest pressure with p = 0 on the free sides: positive inside, below rho g 2a
-    # (maximum principle)
-    p = sol.state.p
+    # (maximum principle); the dry wall nodes at and above the column top carry the
+    # pressure's (negative) extrapolation, as above the surface of a tank at rest
+    s = sol.state
+    p = s.p[s.x[:, 1] < 0.292 - 0.5 * h]
     assert p.max() > 0 and p.max() < 1000 * 9.81 * 0.292 and p.min() >= -1e-9
+    assert s.p[s.fluid].min() >= -1e-9
     with pytest.raises(ValueError, match="resolution"):
         dam_break_solver(1)

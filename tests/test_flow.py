@@ -525,7 +525,8 @@ def test_floor_pressure_under_the_surge_stays_below_the_static_column(mode, boun
     from mfem_py.dambreak import dam_break_solver, dam_break_scales
     a = 0.146
     _, _, _, t_end = dam_break_scales(10, a, 2 * a)
-    sol, _ = dam_break_solver(10, floor_film=mode)
+    # walls at the column height: the geometry the film spikes were measured in
+    sol, _ = dam_break_solver(10, floor_film=mode, tank_height=2 * a)
     peak = [0.0]
 
     def watch(s, rec):

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from mfem_py.data import load_martin_moyce_front
-from mfem_py.sph.dam_break import run_dam_break
+from mfem_py.sph.dam_break import run_sph_dam_break
 
 A = 0.146
 
@@ -12,19 +12,19 @@ A = 0.146
 def test_dam_break_front_follows_martin_moyce(wall):
     # dx = a/10 (200 fluid particles), t <= 0.2 s (T <= 2.3); measured max
     # |Z - Z_MM| over 1 < T < 2.3: fixed 0.086, repulsive 0.115, reflection 0.243
-    r = run_dam_break(dx=A / 10, wall=wall, t_end=0.2, output_dt=0.01)
-    T = r["t"] * np.sqrt(2 * 9.81 / A)
-    Z = r["front"] / A
-    assert Z[0] == pytest.approx(1.0) and r["residual_height"][0] == pytest.approx(2 * A)
+    r = run_sph_dam_break(None, resolution=10, wall=wall, t_end=0.2, sample_dt=0.01)
+    s = {k: np.asarray(v) for k, v in r.series.items()}
+    T, Z = s["T"], s["Z"]
+    assert Z[0] == pytest.approx(1.0) and s["H"][0] == pytest.approx(1.0)
     T_mm, Z_mm = map(np.asarray, load_martin_moyce_front())
     sel = (T > 1.0) & (T < 2.3)
     assert np.abs(Z[sel] - np.interp(T[sel], T_mm, Z_mm)).max() < 0.3
     assert np.all(np.diff(Z) >= -1e-12)
-    assert np.ptp(r["mass"]) == 0.0
-    E = r["kinetic"] + r["potential"] + r["internal"]
+    assert np.ptp(s["mass"]) == 0.0
+    E = s["kinetic_energy"] + s["potential_energy"] + s["internal_energy"]
     assert 0.0 < 1 - E[-1] / E[0] < 0.15          # dissipation by the artificial viscosity
-    assert r["probe_pressure"].shape == (len(r["t"]), 3)
-    assert r["steps"] > 0 and r["cpu_time"] > 0
+    assert len(r.probes) == 4 and len(r.probes["p_0.01m"]) == len(T)
+    assert r.summary["steps"] > 0 and r.summary["cpu_s"] > 0
 
 
 def test_vtu_output_roundtrip(tmp_path):
@@ -119,9 +119,10 @@ def test_result_structure_matches_the_mfem_driver(tmp_path):
     assert set(sp.probes) == set(mf.probes)
     mfem_only_series = {"cg_iterations", "halvings", "removed", "wall_corrections"}
     assert set(mf.series) - mfem_only_series <= set(sp.series)
-    mfem_only_summary = {"removed_nodes", "wall_corrections", "merged_nodes"}
+    mfem_only_summary = {"removed_nodes", "wall_corrections", "merged_nodes", "inserted_nodes"}
     assert set(mf.summary) - mfem_only_summary <= set(sp.summary)
-    mfem_only_params = {"alpha", "theta", "stabilization", "dt_max"}   # alpha: alpha-shape
+    mfem_only_params = {"alpha", "theta", "stabilization", "dt_max",  # alpha: alpha-shape
+                        "config", "pressure_solver", "delaunay"}
     assert set(mf.params) - mfem_only_params <= set(sp.params)
     assert sp.params["h"] == mf.params["h"] == pytest.approx(A / 6)
     assert sp.params["n_fluid"] == 6 * 12       # one particle per dx x dx cell

@@ -5,7 +5,7 @@ Monaghan artificial viscosity, Tait equation of state, XSPH, three wall
 models (repulsive boundary particles, perfect reflection, fixed layers) and
 a staggered leapfrog with CFL and force limits. DESIGN section 4.
 """
-from .dam_break import DEFAULT_PROBE_HEIGHTS, dam_break_solver, run_dam_break, run_sph_dam_break
+from .dam_break import DEFAULT_PROBE_HEIGHTS, dam_break_solver, run_sph_dam_break
 from .equations import (artificial_viscosity, continuity_rate, default_sound_speed,
                         interpolate, interpolate_gradient, momentum_rate, sound_speed,
                         tait_B, tait_density, tait_internal_energy, tait_pressure,
@@ -31,7 +31,7 @@ __all__ = [
     "Particles", "WCSPH", "WALL_MODELS", "RepulsiveWall", "ReflectiveWalls",
     "fluid_block", "hydrostatic_density", "fixed_wall_particles",
     "repulsive_wall_particles", "make_walls", "tank_solver",
-    "dam_break_solver", "run_dam_break", "run_sph_dam_break", "DEFAULT_PROBE_HEIGHTS",
+    "dam_break_solver", "run_sph_dam_break", "DEFAULT_PROBE_HEIGHTS",
     "state_fields", "vtu_callback",
     "lock_release_solver", "run_lock_release", "front_speed_theory", "fit_front_speed",
 ]

@@ -1,9 +1,9 @@
-"""Ready-made initial states: a fluid block in an open tank, the 2-D dam break."""
+"""Initial MFEM states of a fluid block in an open tank, for building runs by hand."""
 from __future__ import annotations
 
-from .flow import ParticleState
-from .geometry import fill_box
-from .walls import Wall, Walls, tank
+from ..flow import ParticleState
+from ..geometry import fill_box
+from ..walls import Wall, Walls, tank
 
 __all__ = ["tank_walls", "tank_state", "dam_break_state"]
 
@@ -29,12 +29,12 @@ def tank_state(block_lower, block_upper, tank_width, tank_height, h, wall="slip"
 
 def dam_break_state(h, column_width=0.146, column_height=0.292, tank_width=0.584,
                     tank_height=None, wall="slip"):
-    """Dam-break column against the left wall (Koshizuka & Oka geometry by default)."""
+    """Dam-break column against the left wall of a tank (walls at the column height by default)."""
     if tank_height is None:
         tank_height = column_height
     for name, v in (("h", h), ("column_width", column_width),
                     ("column_height", column_height), ("tank_width", tank_width)):
-        if not (isinstance(v, (int, float)) and v > 0):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0:
             raise ValueError(f"{name} must be a positive number, got {v!r}")
     if column_width > tank_width:
         raise ValueError("the column is wider than the tank")
