@@ -227,6 +227,10 @@ class Tessellation:
     delaunay : {"auto", "qhull", "triangle"}
         Delaunay backend (:data:`DELAUNAY_BACKENDS`); the one used is
         :attr:`backend`.
+    solid : callable, optional
+        ``points (M, dim) -> bool mask`` of points inside solid bodies
+        (obstacles): elements whose centroid it flags are rejected, as they
+        span a solid, not fluid.
     validate : bool
         Check for bit-identical duplicate nodes and flat clouds before calling
         Qhull. Callers that guarantee neither (the flow solver merges nodes
@@ -250,7 +254,7 @@ class Tessellation:
 
     def __init__(self, points, alpha=None, h=None, is_wall=None, delta=1e-9,
                  sliver=0.01, qhull_options=None, incremental=False, validate=True,
-                 delaunay="auto", _delaunay=None, _insert_time=0.0):
+                 delaunay="auto", solid=None, _delaunay=None, _insert_time=0.0):
         p = as_points(points)
         n, d = p.shape
         self.points = p
@@ -278,6 +282,7 @@ class Tessellation:
         self.alpha = alpha
         self.delta = delta
         self.sliver = sliver
+        self._solid = solid
         self._h_in = h
 
         if validate:
@@ -551,6 +556,8 @@ class Tessellation:
         wall_only = np.logical_and.reduceat(self.is_wall[self.element_node_index],
                                             self.element_ptr[:-1])
         kept &= ~wall_only
+        if self._solid is not None:
+            kept[kept] &= ~np.asarray(self._solid(self.element_centroid[kept]), bool)
         if self.alpha is not None and self.sliver is not None:
             # Only elements on the free surface: a sliver between a fluid node
             # and the wall it slides along is what keeps the node off the wall.

@@ -178,7 +178,12 @@ class FlowSolver:
         """Tessellation of the current nodes (alpha-shape with walls)."""
         s, c = self.state, self.config
         return Tessellation(s.x, alpha=c.alpha, h=c.h, is_wall=s.is_wall, validate=validate,
-                            delaunay=c.delaunay)
+                            delaunay=c.delaunay,
+                            solid=self._solid if self.walls.has_solids else None)
+
+    def _solid(self, x):
+        """Points inside the walls' solid bodies now (None: the walls enclose none)."""
+        return self.walls.solid_at(x, self.t)
 
     def cfl_dt(self):
         """Largest stable step ``min(dt_max, C h / max|v_fluid|)``."""

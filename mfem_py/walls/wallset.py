@@ -115,13 +115,28 @@ class Walls:
             best[closer], which[closer] = d[closer], k
         return best, which
 
+    @property
+    def has_solids(self):
+        """Whether a wall encloses a solid body (a closed wall: an obstacle)."""
+        return any(getattr(w.geometry, "closed", False) for w in self.walls)
+
     def solid(self, x):
-        """Points on the solid side of a closed wall (inside an obstacle)."""
+        """Points on the solid side of a closed wall (inside an obstacle), at the walls'
+        initial positions."""
         x = np.asarray(x, float)
         out = np.zeros(len(x), bool)
         for w in self.walls:
-            if w.geometry is not None and hasattr(w.geometry, "contains"):
+            if getattr(w.geometry, "closed", False):
                 out |= w.geometry.contains(x)
+        return out
+
+    def solid_at(self, x, t=0.0):
+        """Points inside a solid body at time ``t`` (each closed wall at its offset)."""
+        x = np.asarray(x, float)
+        out = np.zeros(len(x), bool)
+        for w in self.walls:
+            if getattr(w.geometry, "closed", False):
+                out |= w.geometry.contains(x - w.condition.offset(t))
         return out
 
     def condition_mask(self, wall_id, attribute):
