@@ -1,4 +1,4 @@
-"""Experimental reference data for the dam-break verification (DESIGN 3.2).
+"""Experimental reference data for the verification.
 
 The CSV files ship once, inside the package (``mfem_py/reference_data/``,
 read via :mod:`importlib.resources`), each with the comment lines that give

@@ -1,6 +1,6 @@
 """Scalar diagnostics of a particle state: dam-break front and height, probes, energies.
 
-Definitions (DESIGN 3.2):
+Definitions:
 
 * **Front** -- the largest ``x`` of the fluid nodes in the *connected fluid
   body*. Two fluid nodes are connected when they are at most

@@ -1,6 +1,6 @@
 """Node clouds for tanks and fluid blocks.
 
-Points are ``(N, dim)`` arrays in metres (DESIGN §0). Lattices include
+Points are ``(N, dim)`` arrays in metres. Lattices include
 their edges, so a block ``[0, a] x [0, H]`` sampled at spacing ``h`` has
 nodes exactly on ``x = a`` and ``y = H`` (the initial dam-break front is
 exact).

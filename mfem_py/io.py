@@ -9,7 +9,7 @@ has been written is never lost.
 A changing particle mesh is written as one ``.vtu`` file per step (meshio,
 binary + zlib) plus a hand-written ParaView ``.pvd`` collection that is
 rewritten after every step, so the series of a crashed run can still be
-opened (see ``notes/scikit-fem-pyamg-meshio.md`` section 3).
+opened (meshio writes no time series of changing meshes itself).
 
 >>> import numpy as np, tempfile
 >>> folder = tempfile.mkdtemp()

@@ -1,4 +1,4 @@
-"""Fractional-step free-surface flow: rest state, faults and bad input (DESIGN 2.6, 3.3)."""
+"""Fractional-step free-surface flow: rest state, faults and bad input."""
 import logging
 
 import numpy as np
@@ -27,7 +27,7 @@ def _tank(h=0.01, H=0.1, jit=0.0):
 
 @pytest.mark.parametrize("jit", [0.0, 0.25])
 def test_hydrostatic_tank_stays_at_rest(jit):
-    # DESIGN 3.3 with the default scheme (theta = 1 + stabilisation), 0.15 s.
+    # water at rest with the default scheme (theta = 1 + stabilisation), 0.15 s.
     H, h = 0.1, 0.01
     state, walls = _tank(h, H, jit)
     sol = FlowSolver(state, FluidProperties(), h, walls=walls)

@@ -34,7 +34,7 @@ def test_quick_runs_every_method(quick):
 def test_quick_fronts_follow_martin_moyce(quick):
     # Z_sim - Z_exp within [-0.1, +0.45] at the 7 Table-2 points with T <= 2: the
     # experiment's gate takes time to lift, so an instantaneous release leads the
-    # measured front (DESIGN 3.2; measured leads 0.06-0.20 at a/8) but must not trail it
+    # measured front (the gate lifts late; measured leads 0.06-0.20 at a/8) but must not trail it
     for r in quick["runs"]:
         assert r["front_points"] == 7
         assert r["front_max_lead"] <= 0.45, r["label"]

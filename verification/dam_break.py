@@ -1,11 +1,11 @@
-"""2-D dam break against Martin & Moyce (1952): resolution study (DESIGN §3.2).
+"""2-D dam break against Martin & Moyce (1952): resolution study.
 
 Koshizuka & Oka geometry (column a = 0.146 m wide, 2a high, tank 4a wide),
 run until the front reaches the far wall (T = t sqrt(2g/a) = 3) at node
 spacings a/10, a/20, a/40 with free-slip walls (the default scheme), and
 with no-slip walls in their own columns. Time is not shifted: the
 experiment's gate takes time to lift, so a converged inviscid solver leads
-the measured front (DESIGN §3.2).
+the measured front.
 
 Reported per level: front deviation from Martin & Moyce Table 2 (largest
 lead, largest trail and RMS of Z_sim − Z_exp at the data points with

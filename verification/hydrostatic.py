@@ -1,4 +1,4 @@
-"""Hydrostatic tank: water at rest for 1 s (DESIGN §3.3).
+"""Hydrostatic tank: water at rest for 1 s.
 
 Water of depth ``H`` in an open tank of width ``2H`` (walls ``1.5 H`` high),
 started from the rest pressure. Checks, for each scheme: bottom pressure

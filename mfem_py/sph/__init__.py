@@ -3,7 +3,7 @@
 Cubic spline kernel, continuity alternatives I/II, symmetric momentum with
 Monaghan artificial viscosity, Tait equation of state, XSPH, three wall
 models (repulsive boundary particles, perfect reflection, fixed layers) and
-a staggered leapfrog with CFL and force limits. DESIGN section 4.
+a staggered leapfrog with CFL and force limits.
 """
 from .dam_break import DEFAULT_PROBE_HEIGHTS, dam_break_solver, run_sph_dam_break
 from .equations import (artificial_viscosity, continuity_rate, default_sound_speed,

@@ -1,4 +1,4 @@
-"""Weakly-compressible SPH equations (DESIGN section 4, the lecture).
+"""Weakly-compressible SPH equations (the lecture's formulation).
 
 Pair notation: for a pair ``(i, j)`` the separation is
 ``r_ij = r_i - r_j``, ``W_ij = W(|r_ij|, h)`` and

@@ -1,6 +1,6 @@
 """Time-step limits and the staggered leapfrog used by :class:`WCSPH`.
 
-Time step (Monaghan 1994; DESIGN section 4)
+Time step (Monaghan 1994)
     dt = min( C_cfl h / (c_max + |v|_max),  C_f sqrt(h / |f|_max) ),
     C_cfl = C_f = 0.25, with ``c_max`` the largest local sound speed and
     ``|f|_max`` the largest acceleration of a fluid particle. Both are at most

@@ -93,7 +93,7 @@ class Particles:
 
 
 class WCSPH:
-    """Weakly-compressible SPH (the lecture's formulation, DESIGN section 4).
+    """Weakly-compressible SPH (the lecture's formulation).
 
     Parameters
     ----------
