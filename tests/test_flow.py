@@ -271,8 +271,8 @@ def test_node_removal_merges_close_fluid_pairs_and_drops_fluid_next_to_walls():
     st.v[a], st.v[b] = (0.1, 0.0), (0.3, 0.0)
     sol = FlowSolver(st, FluidProperties(), 0.01, walls=walls, remove_gamma=0.3,
                      insert_omega=None)
-    from mfem_py.flow.nodes import remove_close
-    s, n = remove_close(sol.state, 0.3 * 0.01)
+    from mfem_py.flow.nodes import merge_close
+    s, n = merge_close(sol.state, 0.3 * 0.01)
     assert n == 2
     k = np.flatnonzero(s.ids == st.ids[a])[0]
     assert np.allclose(s.x[k], 0.5 * (x[a] + x[b])) and np.allclose(s.v[k], (0.2, 0.0))

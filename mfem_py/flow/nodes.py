@@ -4,14 +4,19 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-__all__ = ["merge_coincident", "remove_close", "insertion_sites", "inserted_state"]
+__all__ = ["merge_close", "insertion_sites", "inserted_state"]
 
 
-def merge_coincident(state, radius):
+def merge_close(state, radius):
     """Merge node pairs closer than ``radius``; returns ``(state, n_merged)``.
 
-    The first node of each pair is kept (a wall node if either is one) with
-    the pair's mean velocity and pressure (and mean position for fluid).
+    In each pair the wall node is kept (else the first); the kept node takes
+    the pair's mean velocity and pressure, and a kept fluid node the mean
+    position. A node takes part in at most one merge per call (pairs are
+    taken in order, the rest on a later call), so every merge is between
+    exactly two nodes. Used for nodes that coincide (``merge_tol * h``) and
+    for close-pair removal (``remove_gamma * h``), where a fluid node that
+    close to a wall node is thereby removed.
     """
     pairs = cKDTree(state.x).query_pairs(radius, output_type="ndarray")
     if len(pairs) == 0:
@@ -20,44 +25,22 @@ def merge_coincident(state, radius):
     i, j = pairs[:, 0], pairs[:, 1]
     swap = s.is_wall[j] & ~s.is_wall[i]
     i, j = np.where(swap, j, i), np.where(swap, i, j)
-    drop = np.zeros(len(s.ids), bool)
-    drop[j] = True
-    keep_i = ~drop[i]
-    i, j = i[keep_i], j[keep_i]
+    # disjoint pairs: the first pair of each node wins
+    order = np.argsort(np.minimum(i, j), kind="stable")
+    i, j = i[order], j[order]
+    used = np.zeros(len(s.ids), bool)
+    keep = np.zeros(len(i), bool)
+    for k in range(len(i)):  # a handful of pairs per call
+        if not (used[i[k]] or used[j[k]]):
+            keep[k] = used[i[k]] = used[j[k]] = True
+    i, j = i[keep], j[keep]
     fl = ~s.is_wall[i]
     s.x[i[fl]] = 0.5 * (s.x[i[fl]] + s.x[j[fl]])
     s.v[i] = 0.5 * (s.v[i] + s.v[j])
     s.p[i] = 0.5 * (s.p[i] + s.p[j])
-    return s.subset(~drop), int(drop.sum())
-
-
-def remove_close(state, radius):
-    """Merge fluid pairs closer than ``radius`` and drop fluid nodes that close to a wall node.
-
-    Only pairs whose nodes are in no other pair merge (the rest on a later
-    step). Returns ``(state, n_removed)``.
-    """
-    s = state
-    pairs = cKDTree(s.x).query_pairs(radius, output_type="ndarray")
-    if len(pairs) == 0:
-        return s, 0
-    i, j = pairs[:, 0], pairs[:, 1]
-    wi, wj = s.is_wall[i], s.is_wall[j]
     drop = np.zeros(len(s.ids), bool)
-    drop[np.r_[j[wi & ~wj], i[~wi & wj]]] = True  # fluid node next to a wall node
-    ff = ~wi & ~wj
-    i, j = i[ff], j[ff]
-    ok = ~drop[i] & ~drop[j]
-    i, j = i[ok], j[ok]
-    cnt = np.bincount(np.r_[i, j], minlength=len(s.ids))
-    single = (cnt[i] == 1) & (cnt[j] == 1)
-    i, j = i[single], j[single]
-    s.x[i] = 0.5 * (s.x[i] + s.x[j])
-    s.v[i] = 0.5 * (s.v[i] + s.v[j])
-    s.p[i] = 0.5 * (s.p[i] + s.p[j])
     drop[j] = True
-    n = int(drop.sum())
-    return (s.subset(~drop), n) if n else (s, 0)
+    return s.subset(~drop), int(drop.sum())
 
 
 def insertion_sites(tess, is_wall, threshold):

@@ -240,7 +240,7 @@ class FlowSolver:
                 return tess, 0
         except ValueError:  # coincident within round-off: Qhull left nodes out
             pass
-        self.state, merged = nodes.merge_coincident(self.state, tol)
+        self.state, merged = nodes.merge_close(self.state, tol)
         if merged:
             logger.info("step %d: merged %d coincident node pair(s)", self.step_count, merged)
         return self.tessellate(validate=False), merged
@@ -249,7 +249,7 @@ class FlowSolver:
         """Phase 1: close-pair removal, re-tessellation, insertion sites."""
         c = self.config
         if c.remove_gamma:
-            self.state, n = nodes.remove_close(self.state, c.remove_gamma * c.h)
+            self.state, n = nodes.merge_close(self.state, c.remove_gamma * c.h)
             if n:
                 self.counters.node_removals += n
                 logger.debug("step %d: node management removed %d node(s)",
