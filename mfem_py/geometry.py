@@ -116,7 +116,7 @@ def morton_order(points, bits=None):
     """Permutation that sorts points along a Morton (Z-order) space-filling curve.
 
     Sorting particle arrays this way gives memory locality to Qhull, the
-    assembly and AMG (the notes measured 1.5-2.3x at 1e6 nodes in 2-D).
+    assembly and AMG.
     Permute every per-node array with it; persistent ids travel along.
 
     Parameters

@@ -62,8 +62,7 @@ def amg_solver(A, method="rs", options=None):
     ----------
     A : sparse matrix
     method : {"rs", "sa"}
-        Ruge–Stüben (classical; the faster on these matrices in the notes'
-        measurements) or smoothed aggregation.
+        Ruge–Stüben (classical) or smoothed aggregation.
     options : dict, optional
         Keyword arguments of ``pyamg.ruge_stuben_solver`` /
         ``smoothed_aggregation_solver`` (e.g. ``max_coarse``, ``coarse_solver``).
@@ -92,19 +91,14 @@ class _VCycle:
 
     The same cycle as ``ml.aspreconditioner()`` for hierarchies built with
     the default smoothers (symmetric Gauss–Seidel before and after the
-    coarse correction, PyAMG's C kernel) and a direct coarse solve:
-    ``ml.solve(b, maxiter=1)`` additionally checks its arguments in every
-    relaxation call and computes residual norms, which on the flow's
-    2,700-unknown pressure systems was half of the 0.6 ms per application.
-    The coarse matrix is factorised here, once (PyAMG's ``splu`` does it at
-    the first application).
+    coarse correction, PyAMG's C kernel) and a direct coarse solve, without
+    the argument checks and residual norms that ``ml.solve(b, maxiter=1)``
+    computes in every call; the coarse matrix is factorised once, here.
 
     ``smoothing="split"`` does one forward Gauss–Seidel sweep before and one
     backward sweep after the coarse correction instead of a symmetric pair
     each time: still a symmetric preconditioner, at half the smoothing work
-    (measured on four 2,600-3,000-unknown pressure systems of the dam break
-    with two-level aggregation: 21-29 instead of 19-27 CG iterations, but
-    11-25 % less time per solve).
+    for a few more CG iterations (docs/benchmarks.md has the figures).
     """
 
     def __init__(self, ml, smoothing="symmetric"):
@@ -163,9 +157,8 @@ def _two_level_aggregation(A, smoothing="symmetric"):
     candidate improved by four symmetric Gauss–Seidel sweeps on ``A B = 0``,
     the tentative prolongator ``T`` (candidate normalised per aggregate),
     ``A_c = Tᵀ A T`` — without PyAMG's ``MultilevelSolver`` and BSR
-    conversions: 1.5-2.0 instead of 1.8-2.3 ms (medians of 30) on the
-    flow's 2,500-2,900-unknown pressure systems, the V-cycle included. Returns ``None`` where PyAMG would not build two levels
-    (at most 10 unknowns) or nothing aggregates.
+    conversions. Returns ``None`` where PyAMG would not build two levels (at
+    most 10 unknowns) or nothing aggregates.
     """
     from pyamg.aggregation.aggregate import standard_aggregation
     from pyamg.strength import symmetric_strength_of_connection
@@ -206,9 +199,7 @@ def pcg(A, b, x0=None, M=None, rtol=1e-10, maxiter=1000):
 
     The algorithm and stopping test of ``scipy.sparse.linalg.cg``
     (``|r| < rtol |b|``, checked before each iteration) without its
-    per-iteration overhead (operator wrapping, callbacks): 4-7 % faster on
-    the flow's 2,500-2,900-unknown pressure systems (21-29 iterations;
-    medians of 40 interleaved solves each).
+    per-iteration overhead (operator wrapping, callbacks).
 
     Parameters
     ----------
