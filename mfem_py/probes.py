@@ -48,7 +48,8 @@ class Front:
 
     The body is the largest connected set of fluid nodes (neighbours within
     ``connect`` spacings), so detached drops are ignored; the result is over
-    ``scale`` (``Z = x_front / a``).
+    ``scale`` (``Z = x_front / a``). With ``density``, only the fluid of that
+    density (the front of a gravity current).
 
     Parameters
     ----------
@@ -66,8 +67,11 @@ class Front:
     scale: float
     connect: float = 1.5
 
+    density: float = None
+
     def measure(self, sim):
-        x = _from_wall(sim.fluid_points(), self.wall_x, self.direction)
+        pts = sim.fluid_points() if self.density is None else sim.fluid_points(self.density)
+        x = _from_wall(pts, self.wall_x, self.direction)
         return (front_position(x, None, sim.spacing, self.connect) + sim.cell_offset) / \
             self.scale
 

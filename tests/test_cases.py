@@ -180,3 +180,17 @@ def test_cli_list_and_run(tmp_path, capsys):
     assert meta["params"]["delaunay"] in ("triangle", "qhull")
     assert main(["run", "nosuch"]) == 2
     assert "unknown case 'nosuch'" in capsys.readouterr().err
+
+
+def test_gravity_current_case_runs_the_lock_release_with_sph():
+    from mfem_py.cases import gravity_current
+    from mfem_py.sph.gravity_current import fit_front_speed, run_lock_release
+    case = gravity_current(dx=0.04, t_end=2.4)
+    res = run(case, "sph", sample_dt=0.02)
+    U, _ = fit_front_speed(res.series["t"], res.series["x_front"])
+    ref = run_lock_release(dx=0.04, t_end=2.4, output_dt=0.02)
+    assert U == pytest.approx(ref["U_sph"], rel=1e-9)   # the same solver, the same samples
+    assert 0.3 * ref["U_theory"] < U < ref["U_theory"]
+    assert np.ptp(res.series["mass"]) == 0.0
+    with pytest.raises(ValueError, match="MFEM runs one fluid"):
+        make_simulation(case, "mfem")

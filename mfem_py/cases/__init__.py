@@ -7,11 +7,11 @@
 (0.0146, 200, 121)
 """
 from .casefile import CaseFileError, case_from_dict, load_case
-from .library import (CASES, dam_break, dam_break_obstacle, get_case, hydrostatic, list_cases,
-                      lobovsky, wavemaker)
+from .library import (CASES, dam_break, dam_break_obstacle, get_case, gravity_current,
+                      hydrostatic, list_cases, lobovsky, wavemaker)
 from .model import Box, Case, Polygon
 from .states import dam_break_state, tank_state, tank_walls
 
 __all__ = ["Case", "Box", "Polygon", "CASES", "get_case", "list_cases", "dam_break", "lobovsky",
-           "hydrostatic", "dam_break_obstacle", "wavemaker", "load_case", "case_from_dict",
+           "hydrostatic", "dam_break_obstacle", "wavemaker", "gravity_current", "load_case", "case_from_dict",
            "CaseFileError", "tank_state", "dam_break_state", "tank_walls"]

@@ -10,6 +10,7 @@ from ..walls import Polyline, Wall, Walls, piston, rectangle, tank
 from .model import Box, Case
 
 __all__ = ["dam_break", "lobovsky", "hydrostatic", "dam_break_obstacle", "wavemaker",
+           "gravity_current",
            "CASES", "get_case", "list_cases"]
 
 WATER = dict(density=1000.0, viscosity=1.0e-3)
@@ -174,9 +175,38 @@ def wavemaker(depth=0.1, length=0.6, resolution=10, stroke=0.02, speed=0.1, t_en
         description=f"piston wavemaker: depth {H:g} m, stroke {stroke:g} m at {speed:g} m/s")
 
 
+def gravity_current(dx=0.01, length=1.0, depth=0.2, lock_length=0.2, rho_lock=1300.0,
+                    rho_ambient=1000.0, t_end=2.2, frames=20, g=9.81):
+    """Lock-release gravity current: dense fluid released into lighter fluid in a closed tank
+    (two fluids: SPH only).
+
+    Records the dense front ``x_front`` (m) from the lock wall; the SPH set-up
+    (reflecting walls, reduced gravity, volume forms) is
+    :func:`mfem_py.sph.gravity_current.lock_release_solver`'s.
+    """
+    _check_positive(dx=dx, length=length, depth=depth, lock_length=lock_length, t_end=t_end)
+    if not lock_length < length:
+        raise ValueError("lock_length must lie inside the tank")
+    if not rho_lock > rho_ambient > 0:
+        raise ValueError(f"need rho_lock > rho_ambient > 0, got {rho_lock}, {rho_ambient}")
+    box = Polyline([[0.0, 0.0], [length, 0.0], [length, depth], [0.0, depth]], closed=True)
+    return Case(
+        name="gravity_current", kind="gravity-current", walls=Walls([Wall(box, "slip")]),
+        regions=(Box((0.0, 0.0), (lock_length, depth), density=rho_lock),
+                 Box((lock_length, 0.0), (length, depth), density=rho_ambient)),
+        fluid=FluidProperties(density=rho_ambient, viscosity=0.0, gravity=(0.0, -g)), h=dx,
+        t_end=float(t_end), probes=(Front("x_front", 0.0, 1, 1.0, density=rho_lock),),
+        frames=frames,
+        geometry={"length": length, "depth": depth, "lock_length": lock_length},
+        params={"rho_lock": rho_lock, "rho_ambient": rho_ambient},
+        description=f"lock release: {rho_lock:g} into {rho_ambient:g} kg/m3, tank {length:g} x "
+                    f"{depth:g} m")
+
+
 #: Built-in cases by name (``mfem-py run NAME``, ``mfem-py list``).
 CASES = {"dam-break": dam_break, "lobovsky": lobovsky, "hydrostatic": hydrostatic,
-         "dam-break-obstacle": dam_break_obstacle, "wavemaker": wavemaker}
+         "dam-break-obstacle": dam_break_obstacle, "wavemaker": wavemaker,
+         "gravity-current": gravity_current}
 
 
 def get_case(name, **params):

@@ -15,10 +15,15 @@ __all__ = ["Box", "Polygon", "Case"]
 
 @dataclass(frozen=True)
 class Box:
-    """A fluid region ``[lower, upper]``, filled at spacing ``h`` faces included."""
+    """A fluid region ``[lower, upper]``, filled at spacing ``h`` faces included.
+
+    ``density`` (kg/m³) gives the region its own fluid (multi-density SPH);
+    ``None``: the case's fluid.
+    """
 
     lower: tuple
     upper: tuple
+    density: float = None
 
     def points(self, h):
         """Nodes of the region at spacing ``h`` (MFEM: nodes on the faces)."""
@@ -115,6 +120,12 @@ class Case:
     def dim(self):
         return len(self.fluid.gravity)
 
+    @property
+    def densities(self):
+        """The distinct fluid densities of the regions (kg/m³)."""
+        return sorted({self.fluid.density if getattr(r, "density", None) is None else
+                       float(r.density) for r in self.regions})
+
     def fluid_points(self, h=None):
         """The regions' nodes at spacing ``h`` (default :attr:`h`), duplicates removed."""
         h = self.h if h is None else h
@@ -144,7 +155,7 @@ class Case:
                 "frames": int(self.frames), "geometry": dict(self.geometry),
                 "walls": self.walls.describe(), "density": self.fluid.density,
                 "viscosity": self.fluid.viscosity, "gravity": list(self.fluid.gravity),
-                "regions": [{"kind": type(r).__name__, **{k: np.asarray(v).tolist()
+                "regions": [{"kind": type(r).__name__, **{k: (None if v is None else np.asarray(v).tolist())
                                                            for k, v in vars(r).items()}}
                             for r in self.regions],
                 "probes": [p.name for p in self.probes],

@@ -28,6 +28,9 @@ class MFEMSimulation:
     records_initial = False
 
     def __init__(self, case, pressure_solver=None, **options):
+        if len(case.densities) > 1:
+            raise ValueError(f"case {case.name!r} has {len(case.densities)} fluid densities "
+                             f"{case.densities}; MFEM runs one fluid (use method 'sph')")
         self.case = case
         self.config = FlowConfig(h=case.h, **options)
         self.solver = FlowSolver(case.mfem_state(), case.fluid, self.config, walls=case.walls,
@@ -59,8 +62,11 @@ class MFEMSimulation:
                 "cg_iterations": rec.cg_iterations, "halvings": rec.halvings,
                 "removed": k.removed, "wall_corrections": k.wall_corrections}
 
-    def fluid_points(self):
+    def fluid_points(self, density=None):
+        """Fluid node positions (one fluid: ``density`` selects all or none)."""
         s = self.solver.state
+        if density is not None and density != self.case.fluid.density:
+            return s.x[:0]
         return s.x[s.fluid]
 
     def pressure_at(self, points):

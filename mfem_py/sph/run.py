@@ -19,7 +19,9 @@ class SPHSimulation:
     stands for its ``dx × dx`` cell, ``dx = case.h``), so front and heights
     are reported ``dx/2`` beyond the outermost particle. The walls must be
     one rectangular tank at the origin (the SPH wall models are built for
-    it).
+    it). The gravity current (``kind="gravity-current"``, two densities) uses
+    :func:`~mfem_py.sph.gravity_current.lock_release_solver`'s closed
+    reflecting tank.
 
     Parameters
     ----------
@@ -46,29 +48,47 @@ class SPHSimulation:
             raise ValueError(f"wall model must be one of {WALL_MODELS}, got {wall!r}")
         if not (np.isfinite(sample_dt) and sample_dt >= 0):
             raise ValueError(f"sample_dt must be >= 0, got {sample_dt}")
+        self.case, self.wall, self.sample_dt = case, wall, float(sample_dt)
+        self.spacing, self.cell_offset = case.h, 0.5 * case.h
+        self._next_sample = self.sample_dt
+        self._dt = 0.0
+        if case.kind == "gravity-current":
+            self._lock_release(case, h_over_dx, solver_options)
+        else:
+            self._tank(case, wall, h_over_dx, layers, solver_options)
+        P, fl = self.solver.p, self.solver.fluid
+        self.M0 = float(P.m[fl].sum())
+        self.V0 = float((P.m[fl] / P.rho[fl]).sum())
+
+    def _lock_release(self, case, h_over_dx, options):
+        from .gravity_current import lock_release_solver
+        g, p = case.geometry, case.params
+        self.wall, self.layers = "reflection", None
+        self.width = g["length"]
+        self.solver = lock_release_solver(
+            dx=case.h, length=g["length"], depth=g["depth"], lock_length=g["lock_length"],
+            rho_lock=p["rho_lock"], rho_ambient=p["rho_ambient"], h_over_dx=h_over_dx,
+            g=abs(case.fluid.gravity[-1]), **options)
+
+    def _tank(self, case, wall, h_over_dx, layers, solver_options):
         g = case.geometry
         if len(case.walls) != 1 or case.walls.moving or "tank_width" not in g:
             raise ValueError(f"SPH runs cases in one fixed rectangular tank; case {case.name!r} "
                              f"has {len(case.walls)} wall(s)")
-        self.case, self.wall, self.sample_dt = case, wall, float(sample_dt)
         dx = case.h
         boxes = [r for r in case.regions if hasattr(r, "lower")]
         if len(boxes) != len(case.regions):
             raise ValueError("SPH fills box regions only")
         fluid = np.concatenate([fluid_block(b.lower, b.upper, dx) for b in boxes])
         top = max(float(b.upper[-1]) for b in boxes)
+        if len(case.densities) > 1:
+            raise ValueError("SPH tanks hold one fluid; two densities: the gravity-current case")
         self.width = g["tank_width"]
         self.solver = tank_solver(fluid, self.width, g["tank_height"], dx, wall=wall,
                                   h_over_dx=h_over_dx, layers=layers, surface=top,
                                   rho0=case.fluid.density, g=abs(case.fluid.gravity[-1]),
                                   **solver_options)
-        P, fl = self.solver.p, self.solver.fluid
-        self.M0 = float(P.m[fl].sum())
-        self.V0 = float((P.m[fl] / P.rho[fl]).sum())
-        self.spacing, self.cell_offset = dx, 0.5 * dx
         self.layers = layers if wall == "fixed" else None
-        self._next_sample = self.sample_dt
-        self._dt = 0.0
 
     @property
     def t(self):
@@ -104,9 +124,11 @@ class SPHSimulation:
             self._next_sample += self.sample_dt if self.sample_dt > 0 else np.inf
         return self.row()
 
-    def fluid_points(self):
+    def fluid_points(self, density=None):
+        """Fluid particle positions (of the fluid with reference ``density``, if given)."""
         s = self.solver
-        return s.p.x[s.fluid]
+        sel = s.fluid if density is None else s.fluid & (s.p.rho0 == density)
+        return s.p.x[sel]
 
     def pressure_at(self, points):
         """Shepard interpolant of the fluid pressures, ``dx/2`` inside the side walls (0 where
