@@ -39,14 +39,30 @@ from .reference import NO_REFERENCE, reference_for
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["run", "RunResult", "METHODS", "make_simulation", "package_versions"]
+__all__ = ["run", "RunResult", "Simulation", "METHODS", "make_simulation", "package_versions"]
 
 #: Methods by name: the module and class of their :class:`Simulation`.
 METHODS = {"mfem": "mfem_py.flow.run:MFEMSimulation", "sph": "mfem_py.sph.run:SPHSimulation"}
 
 
-class Simulation:  # pragma: no cover (protocol, see the module docstring)
-    """Protocol of a method's running case (see the module docstring)."""
+class Simulation:
+    """Base of a method's running case (the protocol is in the module docstring).
+
+    Subclasses set ``self.solver``, whose ``t`` and ``step_count`` are the
+    simulation's.
+    """
+
+    records_initial = False
+
+    @property
+    def t(self):
+        """Simulated time (s)."""
+        return self.solver.t
+
+    @property
+    def step_count(self):
+        """Steps taken."""
+        return self.solver.step_count
 
 
 def package_versions():

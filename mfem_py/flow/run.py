@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..driver import Simulation
+
 from ..diagnostics import probe_values
 from .config import FlowConfig
 from .solver import FlowError, FlowSolver
@@ -10,7 +12,7 @@ from .solver import FlowError, FlowSolver
 __all__ = ["MFEMSimulation"]
 
 
-class MFEMSimulation:
+class MFEMSimulation(Simulation):
     """A :class:`~mfem_py.cases.Case` on the MFEM solver, at rest with its initial pressure.
 
     Parameters
@@ -40,14 +42,6 @@ class MFEMSimulation:
         self.spacing = case.h
         self.cell_offset = 0.0
         self.last = None
-
-    @property
-    def t(self):
-        return self.solver.t
-
-    @property
-    def step_count(self):
-        return self.solver.step_count
 
     def advance(self, t_end):
         """One step towards ``t_end``; returns the step's row (every step is recorded)."""

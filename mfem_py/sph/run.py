@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..driver import Simulation
+
 from .equations import interpolate
 from .integrator import SimulationDiverged
 from .output import state_fields
@@ -12,7 +14,7 @@ from .walls import WALL_MODELS
 __all__ = ["SPHSimulation"]
 
 
-class SPHSimulation:
+class SPHSimulation(Simulation):
     """A :class:`~mfem_py.cases.Case` on :class:`~mfem_py.sph.WCSPH`, at rest, hydrostatic.
 
     Fluid particles sit on the cell centres of each box region (a particle
@@ -89,14 +91,6 @@ class SPHSimulation:
                                   rho0=case.fluid.density, g=abs(case.fluid.gravity[-1]),
                                   **solver_options)
         self.layers = layers if wall == "fixed" else None
-
-    @property
-    def t(self):
-        return self.solver.t
-
-    @property
-    def step_count(self):
-        return self.solver.step_count
 
     def row(self):
         """The recorded quantities of the current state."""
