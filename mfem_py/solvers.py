@@ -333,8 +333,9 @@ class LinearSolver:
 
     ``setup(A, preconditioner_matrix=None)`` prepares for one matrix (the
     preconditioner may be built from a cheaper spectrally equivalent
-    matrix); ``solve(b, x0=None)`` returns ``(x, SolveInfo)`` and may be
-    called for several right-hand sides after one setup. Implementations:
+    matrix); ``solve(b, x0=None, rtol=None)`` returns ``(x, SolveInfo)`` and
+    may be called for several right-hand sides after one setup (``rtol``
+    overrides an iterative solver's tolerance for that call). Implementations:
     :class:`AMGCG` (PyAMG-preconditioned CG) and :class:`DirectSolver`
     (scipy's ``splu``); a PETSc/hypre solver plugs in the same way.
     """
@@ -344,7 +345,7 @@ class LinearSolver:
     def setup(self, A, preconditioner_matrix=None):  # pragma: no cover (interface)
         raise NotImplementedError
 
-    def solve(self, b, x0=None):  # pragma: no cover (interface)
+    def solve(self, b, x0=None, rtol=None):  # pragma: no cover (interface)
         raise NotImplementedError
 
 
@@ -410,8 +411,9 @@ class AMGCG(LinearSolver):
         self.setup_time = time.perf_counter() - t0
         return self
 
-    def solve(self, b, x0=None):
-        """CG on the set-up matrix from ``x0`` (default 0); returns ``(x, SolveInfo)``."""
+    def solve(self, b, x0=None, rtol=None):
+        """CG on the set-up matrix from ``x0`` (default 0), to ``rtol`` (default the
+        solver's); returns ``(x, SolveInfo)``."""
         if self._A is None:
             raise RuntimeError("AMGCG.solve called before setup")
         t0 = time.perf_counter()
@@ -419,8 +421,8 @@ class AMGCG(LinearSolver):
         bnorm = np.linalg.norm(b)
         if n == 0 or bnorm == 0.0:
             return np.zeros(n), SolveInfo(0, 0.0, True, n, self.setup_time, 0.0, self.name)
-        x, its, converged = pcg(self._A, b, x0=x0, M=self._M, rtol=self.rtol,
-                                maxiter=self.maxiter)
+        x, its, converged = pcg(self._A, b, x0=x0, M=self._M,
+                                rtol=self.rtol if rtol is None else rtol, maxiter=self.maxiter)
         res = float(np.linalg.norm(b - self._A @ x) / bnorm)
         info = SolveInfo(its, res, converged, n, self.setup_time, time.perf_counter() - t0,
                          self.name)
@@ -449,8 +451,8 @@ class DirectSolver(LinearSolver):
         self.setup_time = time.perf_counter() - t0
         return self
 
-    def solve(self, b, x0=None):
-        """``A⁻¹ b``; returns ``(x, SolveInfo)`` with 0 iterations."""
+    def solve(self, b, x0=None, rtol=None):
+        """``A⁻¹ b`` (exact: ``x0`` and ``rtol`` are not used); returns ``(x, SolveInfo)``."""
         if self._A is None:
             raise RuntimeError("DirectSolver.solve called before setup")
         t0 = time.perf_counter()

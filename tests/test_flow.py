@@ -264,19 +264,28 @@ def test_node_removal_merges_close_fluid_pairs_and_drops_fluid_next_to_walls():
     a, b = fl[40], fl[41]                 # vertical neighbours h apart, interior
     x = state.x.copy()
     x[b] = x[a] + (0.0, 0.002)           # 0.2 h apart
-    wall_k = np.flatnonzero(state.is_wall & (np.abs(state.x[:, 1]) < 1e-12))[5]
+    floor = np.flatnonzero(state.is_wall & (np.abs(state.x[:, 1]) < 1e-12))
+    wall_k = floor[np.argmax(np.linalg.norm(state.x[floor] - x[a], axis=1))]  # far from a
     extra = x[wall_k] + (0.0, 0.001)     # a fluid node 0.1 h above a floor node
     st = ParticleState.from_points(np.vstack([x, extra]), np.r_[state.is_wall, False],
                                    np.vstack([state.wall_normal, [0.0, 0.0]]))
     st.v[a], st.v[b] = (0.1, 0.0), (0.3, 0.0)
-    sol = FlowSolver(st, FluidProperties(), 0.01, walls=walls, remove_gamma=0.3,
+    sol = FlowSolver(st, FluidProperties(), 0.01, walls=walls, merge_gamma=0.3, wall_gamma=0.2,
                      insert_omega=None)
-    from mfem_py.flow.nodes import merge_close
-    s, n = merge_close(sol.state, 0.3 * 0.01)
-    assert n == 2
-    k = np.flatnonzero(s.ids == st.ids[a])[0]
-    assert np.allclose(s.x[k], 0.5 * (x[a] + x[b])) and np.allclose(s.v[k], (0.2, 0.0))
+    sol.set_initial_pressure()
+    s0 = sol.state
+    m0, P0 = s0.mass.sum(), (s0.mass[:, None] * s0.v).sum(axis=0)
+    ma, mb = s0.mass[a], s0.mass[b]
+    sol._thin_out()
+    s = sol.state
+    assert sol.counters.node_removals == 2 and len(s.ids) == len(st.ids) - 2
     assert st.ids[b] not in s.ids and st.ids[-1] not in s.ids
+    # mass and momentum conserved; the pair merged at its mass centre
+    assert s.mass.sum() == pytest.approx(m0, rel=1e-14)
+    assert np.allclose((s.mass[:, None] * s.v).sum(axis=0), P0, rtol=1e-13, atol=1e-15)
+    k = np.flatnonzero(s.ids == st.ids[a])[0]
+    assert np.allclose(s.x[k], (ma * x[a] + mb * x[b]) / (ma + mb))
+    assert s.mass[k] == pytest.approx(ma + mb)
 
 
 def test_viscous_predictor_is_explicit_for_small_diffusion_numbers_and_bounded_on_slivers():

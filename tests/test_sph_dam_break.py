@@ -117,7 +117,8 @@ def test_result_structure_matches_the_mfem_driver(tmp_path):
     assert isinstance(sp, DamBreakResult)
     assert set(sp.files) == set(mf.files)
     assert set(sp.probes) == set(mf.probes)
-    mfem_only_series = {"cg_iterations", "halvings", "removed", "wall_corrections"}
+    mfem_only_series = {"cg_iterations", "halvings", "removed", "wall_corrections",
+                        "domain_volume", "isolated_volume", "dissipation"}
     assert set(mf.series) - mfem_only_series <= set(sp.series)
     mfem_only_summary = {"removed_nodes", "wall_corrections", "merged_nodes", "inserted_nodes"}
     assert set(mf.summary) - mfem_only_summary <= set(sp.summary)

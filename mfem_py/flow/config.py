@@ -112,9 +112,33 @@ class FlowConfig:
         measure per sub-simplex exceeds ``insert_omega * h**dim`` (None: off).
     insert_every : int
         Look for insertion sites every this many steps (>= 1).
-    remove_gamma : float or None
-        Node removal: merge fluid pairs closer than ``remove_gamma * h`` and drop
-        fluid nodes that close to a wall node (None: off).
+    merge_gamma : float or None
+        Merge fluid pairs closer than ``merge_gamma * h`` into one node (mass,
+        momentum and mass centre conserved), at the start of each step.
+    wall_gamma : float or None
+        Remove fluid nodes closer than ``wall_gamma * h`` to a wall, their mass
+        and momentum given to their fluid neighbours.
+    wall_clearance : float or None
+        Wall keep-out: a fluid node ending a step closer than
+        ``wall_clearance * h`` to a wall it approached (or beyond it) is put
+        that far inside along the wall's normal and loses its velocity into
+        the wall. ``None``: the normal part of a crossing step is undone
+        instead, which leaves nodes arbitrarily close to the wall, stacked.
+    shift : float or None
+        Particle-shifting coefficient ``C`` for the interior fluid nodes after
+        each move (toward uniform spacing; velocity and pressure corrected to
+        first order). ``None``: off.
+    local_h : bool
+        Alpha test with a per-node spacing (the median distance to the 6
+        nearest nodes, clipped to ``[h, 1.5 h]``) instead of ``h``.
+    volume_correction : float or None
+        Weight of the position correction that undoes the step's change of
+        the nodes' lumped measures (one more solve with the pressure matrix);
+        1: the whole error. ``None``: off.
+    volume_relax : float or None
+        With ``volume_correction``: also restore this share, per step, of the
+        difference between the initial volume and the fluid's (alpha-shape
+        measure plus the isolated nodes' ``m/ρ``).
     floor_film : {"hydrostatic", "zero", None}
         Pressure of floor nodes under a film one node thick.
     max_halvings : int
@@ -136,7 +160,13 @@ class FlowConfig:
     stabilization: float = 1.0
     insert_omega: float = 1.0
     insert_every: int = 1
-    remove_gamma: float = None
+    merge_gamma: float = None
+    wall_gamma: float = None
+    wall_clearance: float = None
+    shift: float = None
+    local_h: bool = False
+    volume_correction: float = None
+    volume_relax: float = None
     floor_film: str = "hydrostatic"
     max_halvings: int = 6
     inversion_tol: float = 0.01
@@ -151,7 +181,13 @@ class FlowConfig:
         _check_number(self.stabilization, "stabilization", 0.0)
         _check_number(self.inversion_tol, "inversion_tol", 0.0)
         _check_number(self.insert_omega, "insert_omega", 0.0, lo_open=True, allow_none=True)
-        _check_number(self.remove_gamma, "remove_gamma", 0.0, lo_open=True, allow_none=True)
+        for name in ("merge_gamma", "wall_gamma", "wall_clearance", "shift", "volume_correction",
+                     "volume_relax"):
+            _check_number(getattr(self, name), name, 0.0, lo_open=True, allow_none=True)
+        if not isinstance(self.local_h, (bool, np.bool_)):
+            raise TypeError(f"local_h must be True or False, got {self.local_h!r}")
+        if self.volume_relax is not None and self.volume_correction is None:
+            raise ValueError("volume_relax needs volume_correction")
         _check_int(self.insert_every, "insert_every", 1)
         _check_int(self.max_halvings, "max_halvings", 0)
         if self.dt_min > self.dt_max:

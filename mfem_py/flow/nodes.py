@@ -1,46 +1,56 @@
-"""Node management of a flow: merging close nodes and inserting nodes into large elements."""
+"""Node removal and insertion that conserve the fluid's mass.
+
+Every fluid node carries a mass (:mod:`mfem_py.flow.energy`); node management
+moves mass between nodes and never creates or destroys it:
+
+* **Merging close pairs** (:func:`merge_close_pairs`): two fluid nodes
+  closer than ``γ h`` become one node at their mass-weighted mean position,
+  with the pair's mass and momentum (mass-weighted velocity) and the
+  mass-weighted pressure. Pairs are mutual nearest neighbours, so no node is
+  in two merges at once; a few passes catch clusters.
+* **Removing nodes pressed into walls** (:func:`remove_near_walls`): a
+  fluid node closer than ``γ_w h`` to a wall segment is removed, and its
+  mass and momentum go to its nearest fluid neighbours in equal shares.
+* **Insertion** (:func:`insertion_masses`): a node inserted at the
+  centroid of an element takes, from each node of that element, the mass
+  of the lumped volume it takes over: with centroid splitting, the new node's
+  lumped volume is ``|e| / (d+1)``, made up of ``N_i(x_c) |e| / (d+1)`` from
+  element node ``i``, which gives up that fraction of its lumped volume
+  and hence of its mass.
+
+Franci & Cremonesi (2017, *Comput. Part. Mech.* 4:331) show that plain PFEM
+removal and insertion change the volume; here they at least keep the mass
+exact, so that the energies and the isolated nodes' volume ``m/ρ`` are
+honest.
+"""
+
 from __future__ import annotations
 
 import numpy as np
 from scipy.spatial import cKDTree
 
-__all__ = ["merge_close", "insertion_sites", "inserted_state"]
+__all__ = ["merge_coincident", "mutual_close_pairs", "merge_close_pairs", "remove_near_walls",
+           "insertion_sites", "inserted_state", "insertion_masses", "inserted_masses"]
 
 
-def merge_close(state, radius):
-    """Merge node pairs closer than ``radius``; returns ``(state, n_merged)``.
-
-    In each pair the wall node is kept (else the first); the kept node takes
-    the pair's mean velocity and pressure, and a kept fluid node the mean
-    position. A node takes part in at most one merge per call (pairs are
-    taken in order, the rest on a later call), so every merge is between
-    exactly two nodes. Used for nodes that coincide (``merge_tol * h``) and
-    for close-pair removal (``remove_gamma * h``), where a fluid node that
-    close to a wall node is thereby removed.
-    """
-    pairs = cKDTree(state.x).query_pairs(radius, output_type="ndarray")
-    if len(pairs) == 0:
-        return state, 0
+def merge_coincident(state, radius):
+    """Merge nodes closer than ``radius``: the mass-conserving merge of fluid pairs
+    (:func:`merge_close_pairs`), and a fluid node that close to a wall node is
+    removed, its mass and momentum given to its fluid neighbours. Returns
+    ``(state, n_removed)``."""
     s = state
-    i, j = pairs[:, 0], pairs[:, 1]
-    swap = s.is_wall[j] & ~s.is_wall[i]
-    i, j = np.where(swap, j, i), np.where(swap, i, j)
-    # disjoint pairs: the first pair of each node wins
-    order = np.argsort(np.minimum(i, j), kind="stable")
-    i, j = i[order], j[order]
-    used = np.zeros(len(s.ids), bool)
-    keep = np.zeros(len(i), bool)
-    for k in range(len(i)):  # a handful of pairs per call
-        if not (used[i[k]] or used[j[k]]):
-            keep[k] = used[i[k]] = used[j[k]] = True
-    i, j = i[keep], j[keep]
-    fl = ~s.is_wall[i]
-    s.x[i[fl]] = 0.5 * (s.x[i[fl]] + s.x[j[fl]])
-    s.v[i] = 0.5 * (s.v[i] + s.v[j])
-    s.p[i] = 0.5 * (s.p[i] + s.p[j])
-    drop = np.zeros(len(s.ids), bool)
-    drop[j] = True
-    return s.subset(~drop), int(drop.sum())
+    weights = s.fluid.astype(float) if s.mass is None else s.mass  # before masses are set: equal
+    x, v, p, mass, drop = merge_close_pairs(s.x, s.v, s.p, weights, s.fluid, radius)
+    walls = np.flatnonzero(s.is_wall)
+    if walls.size:
+        d, _ = cKDTree(x[walls]).query(x, distance_upper_bound=radius)
+        v, mass, near = remove_near_walls(x, v, mass, s.fluid & ~drop, d, radius)
+        drop |= near
+    s.x, s.v, s.p = x, v, p
+    if s.mass is not None:
+        s.mass = mass
+    n = int(drop.sum())
+    return (s.subset(~drop), n) if n else (s, 0)
 
 
 def insertion_sites(tess, is_wall, threshold):
@@ -76,7 +86,7 @@ def insertion_sites(tess, is_wall, threshold):
             first = np.searchsorted(fowner, e)
             faces = facets[first[:, None] + np.arange(2 * m - 4)]
             N, _ = laplace_shape_3d(xc, tess.points[enodes], faces, owner=np.arange(len(e)))
-        groups.append((np.arange(start, start + len(e)), enodes, N))
+        groups.append((np.arange(start, start + len(e)), enodes, N, tess.element_measure[e]))
         start += len(e)
     return tess.element_centroid[np.concatenate(elems)], groups
 
@@ -91,7 +101,168 @@ def inserted_state(sites, v, p, dt):
     xc, groups = sites
     vc = np.empty_like(xc)
     pc = np.empty(len(xc))
-    for rows, enodes, N in groups:
+    for rows, enodes, N, _ in groups:
         vc[rows] = np.einsum("em,emd->ed", N, v[enodes])
         pc[rows] = np.einsum("em,em->e", N, p[enodes])
     return xc + dt * vc, vc, pc
+
+
+
+def mutual_close_pairs(x, candidates, radius):
+    """Disjoint pairs ``(i, j)`` of candidate nodes that are each other's nearest and closer than ``radius``.
+
+    Parameters
+    ----------
+    x : ndarray, shape (N, dim)
+    candidates : ndarray of bool, shape (N,)
+    radius : float
+
+    Returns
+    -------
+    i, j : ndarray of int
+        Global indices, ``i < j``.
+    """
+    idx = np.flatnonzero(candidates)
+    empty = np.zeros(0, np.int64)
+    if idx.size < 2:
+        return empty, empty
+    pr = cKDTree(x[idx]).query_pairs(radius, output_type="ndarray")
+    if len(pr) == 0:
+        return empty, empty
+    # each node's nearest neighbour, if closer than radius, is among these pairs
+    a, b = np.r_[pr[:, 0], pr[:, 1]], np.r_[pr[:, 1], pr[:, 0]]
+    d = np.linalg.norm(x[idx[a]] - x[idx[b]], axis=1)
+    order = np.lexsort((d, a))
+    first = order[np.r_[True, a[order][1:] != a[order][:-1]]]
+    nb = np.full(idx.size, -1)
+    nb[a[first]] = b[first]
+    k = a[first]
+    mutual = (nb[nb[k]] == k) & (k < nb[k])
+    return idx[k[mutual]], idx[nb[k][mutual]]
+
+
+def merge_close_pairs(x, v, p, mass, fluid, radius, passes=3):
+    """Merge fluid-node pairs closer than ``radius`` (mass, momentum and position conserved).
+
+    Parameters
+    ----------
+    x, v : ndarray, shape (N, dim)
+    p, mass : ndarray, shape (N,)
+    fluid : ndarray of bool, shape (N,)
+    radius : float
+    passes : int
+        Merging rounds (each round merges mutual nearest pairs).
+
+    Returns
+    -------
+    x, v, p, mass : ndarray
+        Updated copies (the merged nodes' rows hold the pair's state).
+    drop : ndarray of bool, shape (N,)
+        Nodes merged into their partner (to be removed by the caller).
+    """
+    x, v, p, mass = (np.array(a, float) for a in (x, v, p, mass))
+    drop = np.zeros(len(x), bool)
+    for _ in range(passes):
+        i, j = mutual_close_pairs(x, np.asarray(fluid, bool) & ~drop, radius)
+        if i.size == 0:
+            break
+        mi, mj = mass[i], mass[j]
+        mt = mi + mj
+        wi = np.where(mt > 0, mi / np.where(mt > 0, mt, 1.0), 0.5)[:, None]
+        x[i] = wi * x[i] + (1 - wi) * x[j]
+        v[i] = wi * v[i] + (1 - wi) * v[j]
+        p[i] = wi[:, 0] * p[i] + (1 - wi[:, 0]) * p[j]
+        mass[i] = mt
+        mass[j] = 0.0
+        drop[j] = True
+    return x, v, p, mass, drop
+
+
+def remove_near_walls(x, v, mass, fluid, wall_distance, radius, k=3):
+    """Remove fluid nodes closer than ``radius`` to a wall; their mass and momentum go to ``k`` fluid neighbours.
+
+    Parameters
+    ----------
+    x, v : ndarray, shape (N, dim)
+    mass : ndarray, shape (N,)
+    fluid : ndarray of bool, shape (N,)
+    wall_distance : ndarray, shape (N,)
+        Distance of each node to the nearest wall segment.
+    radius : float
+    k : int
+        Receivers per removed node (the nearest fluid nodes that stay).
+
+    Returns
+    -------
+    v, mass : ndarray
+        Updated copies (receivers' velocities mass-weighted).
+    drop : ndarray of bool, shape (N,)
+    """
+    v, mass = np.array(v, float), np.array(mass, float)
+    fluid = np.asarray(fluid, bool)
+    drop = fluid & (np.asarray(wall_distance) < radius)
+    keep = np.flatnonzero(fluid & ~drop)
+    r = np.flatnonzero(drop)
+    if r.size == 0 or keep.size == 0:
+        return v, mass, np.zeros(len(x), bool) if keep.size == 0 else drop
+    kk = min(k, keep.size)
+    _, nb = cKDTree(x[keep]).query(x[r], k=kk)
+    recv = keep[np.asarray(nb).reshape(len(r), kk)].ravel()
+    share = np.repeat(mass[r] / kk, kk)
+    mom = share[:, None] * np.repeat(v[r], kk, axis=0)
+    n = len(x)
+    dm = np.bincount(recv, weights=share, minlength=n)
+    dp = np.column_stack([np.bincount(recv, weights=mom[:, c], minlength=n)
+                          for c in range(v.shape[1])])
+    new_m = mass + dm
+    got = dm > 0
+    v[got] = (mass[got, None] * v[got] + dp[got]) / new_m[got, None]
+    mass = new_m
+    mass[r] = 0.0
+    return v, mass, drop
+
+
+def insertion_masses(mass, lumped, enodes, N, measure, dim, cap=0.5):
+    """Masses of nodes inserted at element centroids, taken from the element nodes.
+
+    Parameters
+    ----------
+    mass, lumped : ndarray, shape (N_nodes,)
+        Masses and lumped volumes (``M_L``) of the current nodes.
+    enodes : ndarray of int, shape (M, m)
+        Nodes of each split element (one row per inserted node).
+    N : ndarray, shape (M, m)
+        Shape-function values of the element nodes at the centroid.
+    measure : ndarray, shape (M,)
+        Element measures.
+    dim : int
+    cap : float
+        Largest fraction of its mass a node gives up in one step.
+
+    Returns
+    -------
+    mass : ndarray, shape (N_nodes,)
+        The current nodes' masses after giving.
+    new_mass : ndarray, shape (M,)
+        The inserted nodes' masses (the sum given; wall nodes give nothing).
+    """
+    mass = np.array(mass, float)
+    lumped = np.asarray(lumped, float)
+    vol = N * (np.asarray(measure, float) / (dim + 1))[:, None]
+    frac = vol / np.where(lumped[enodes] > 0, lumped[enodes], np.inf)
+    # a node in several split elements gives no more than ``cap`` in total
+    tot = np.bincount(enodes.ravel(), weights=frac.ravel(), minlength=len(mass))
+    scale = np.where(tot > cap, cap / np.where(tot > 0, tot, 1.0), 1.0)
+    give = frac * scale[enodes] * mass[enodes]
+    mass -= np.bincount(enodes.ravel(), weights=give.ravel(), minlength=len(mass))
+    return mass, give.sum(axis=1)
+
+
+def inserted_masses(state, sites, lumped):
+    """Masses of the nodes inserted at ``sites``, taken from the element nodes
+    (:func:`insertion_masses`); the state's masses are reduced accordingly."""
+    new = np.empty(len(sites[0]))
+    for rows, enodes, N, measure in sites[1]:
+        state.mass, new[rows] = insertion_masses(state.mass, lumped, enodes, N, measure,
+                                                 state.x.shape[1])
+    return new

@@ -3,10 +3,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..driver import Simulation
-
 from ..diagnostics import probe_values
+from ..driver import Simulation
+from ..gauges import floor_connected, nearest_neighbour_distance, wall_probe, water_level
 from .config import FlowConfig
+from .energy import viscous_dissipation_rate
 from .solver import FlowError, FlowSolver
 
 __all__ = ["MFEMSimulation"]
@@ -39,22 +40,47 @@ class MFEMSimulation(Simulation):
                                  pressure_solver=pressure_solver)
         self.tess0 = self.solver.set_initial_pressure()
         self.V0 = self.tess0.volume
+        self.M0 = float(np.sum(self.solver.state.mass))
         self.spacing = case.h
         self.cell_offset = 0.0
-        self.last = None
+        self.dissipated = 0.0
 
     def advance(self, t_end):
-        """One step towards ``t_end``; returns the step's row (every step is recorded)."""
+        """One step towards ``t_end``; returns the step's row (every step is recorded).
+
+        ``volume`` is the fluid's: the alpha-shape measure plus the isolated
+        nodes' ``m/ρ`` (``domain_volume`` and ``isolated_volume`` apart);
+        energies use the nodes' masses, ``potential_energy`` from ``y = 0``;
+        ``dissipation`` is the viscous ``∫ 2μ ε:ε`` integrated in time;
+        ``nn_min``, ``nn_p1`` the smallest and 1st-percentile distance of a
+        fluid node to its nearest fluid neighbour, ``wall_min`` to a wall, in ``h``.
+        """
         sol = self.solver
         rec = sol.step(min(sol.cfl_dt(), t_end - sol.t))
-        self.last = rec
-        k = sol.counters
-        return {"dt": rec.dt, "volume": rec.volume,
-                "volume_change_pct": 100 * (rec.volume / self.V0 - 1),
+        k, s = sol.counters, sol.state
+        V = rec.volume + rec.isolated_volume
+        self._dissipate(rec)
+        nn = nearest_neighbour_distance(s.x, s.fluid) / self.spacing
+        wall = sol.walls.distance(s.x[s.fluid])[0] / self.spacing
+        return {"dt": rec.dt, "volume": V, "volume_change_pct": 100 * (V / self.V0 - 1),
+                "domain_volume": rec.volume, "isolated_volume": rec.isolated_volume,
+                "mass_change_pct": 100 * (rec.fluid_mass / self.M0 - 1),
                 "kinetic_energy": rec.kinetic_energy, "potential_energy": rec.potential_energy,
-                "max_speed": rec.max_speed, "n_fluid": rec.n_fluid,
+                "dissipation": self.dissipated, "max_speed": rec.max_speed,
+                "n_fluid": rec.n_fluid, "nn_min": float(nn.min(initial=np.inf)),
+                "nn_p1": float(np.percentile(nn, 1)) if nn.size else float("nan"),
+                "wall_min": float(wall.min(initial=np.inf)),
                 "cg_iterations": rec.cg_iterations, "halvings": rec.halvings,
                 "removed": k.removed, "wall_corrections": k.wall_corrections}
+
+    def _dissipate(self, rec):
+        """Add the step's viscous dissipation (on its tessellation, end-of-step velocities)."""
+        mu = self.case.fluid.viscosity
+        tess, s = self.solver.tessellation, self.solver.state
+        n0 = len(tess.points)
+        if mu > 0 and rec.removed == 0 and len(s.x) >= n0:  # node i of tess is node i of s
+            ks = tess.simplices[tess.kept_simplices]
+            self.dissipated += rec.dt * viscous_dissipation_rate(tess.points, ks, s.v[:n0], mu)
 
     def fluid_points(self, density=None):
         """Fluid node positions (one fluid: ``density`` selects all or none)."""
@@ -64,15 +90,37 @@ class MFEMSimulation(Simulation):
         return s.x[s.fluid]
 
     def pressure_at(self, points):
-        """Wendland-weighted mean of the nodal pressures within ``2h`` of each point."""
-        s = self.solver.state
-        return probe_values(s.x, s.p, points, 2 * self.spacing)
+        """Pressure at points: on a wall, interpolated along the wall between its nodes'
+        pressures (a point beyond the last node takes that node's; the fixed corner
+        nodes, which no kept element reaches once the fluid keeps clear of the walls,
+        are left out); elsewhere the Wendland-weighted mean within ``2h``."""
+        s, walls = self.solver.state, self.solver.walls
+        out = probe_values(s.x, s.p, points, 2 * self.spacing)
+        for q, pt in enumerate(np.asarray(points, float)):
+            for k, w in enumerate(walls):
+                if w.geometry is None:
+                    continue
+                d, f = w.geometry.distance(pt[None])
+                if d[0] > 1e-9 * self.spacing:
+                    continue
+                a, b = w.geometry.facets[f[0]]
+                on = s.wall_id == k
+                val = wall_probe(s.x[on], s.p[on], a, b, np.linalg.norm(pt - a),
+                                 tol=1e-9 * self.spacing, normals=s.wall_normal[on])[0]
+                if np.isfinite(val):
+                    out[q] = val
+                break
+        return out
 
     def water_level(self, x):
-        """Highest fluid node within ``h/2`` of the vertical ``x`` (0 when none: dry)."""
-        f = self.fluid_points()
-        near = np.abs(f[:, 0] - x) <= 0.5 * self.spacing
-        return float(f[near, -1].max()) if near.any() else 0.0
+        """The highest crossing of the free surface with the vertical ``x``, in the fluid
+        connected to the floor (the last step's tessellation); 0 where dry."""
+        tess = self.solver.tessellation or self.tess0
+        ks = tess.simplices[tess.kept_simplices]
+        d1 = ks.shape[1]
+        edges = np.concatenate([ks[:, [i, j]] for i in range(d1) for j in range(i + 1, d1)])
+        body = floor_connected(tess.points, edges, tess.is_wall, 0.0, 1.5, self.spacing)
+        return float(water_level(tess.points, tess.free_surface_facets, x, body)[0])
 
     def frame(self):
         """What a frame shows: positions, the tessellation of those positions, nodal fields."""

@@ -13,6 +13,7 @@ from ..tessellation import Tessellation, delaunay_backend
 from ..walls import Walls
 from . import boundary, nodes
 from .config import FlowConfig, FluidProperties
+from .energy import initial_node_masses
 from .operators import floating_pins, initial_pressure, stabilized_pressure_matrix, \
     viscous_predictor
 from .state import ParticleState
@@ -56,6 +57,8 @@ class StepRecord:
     merged: int
     n_free_surface: int
     n_isolated: int
+    isolated_volume: float = 0.0   #: the isolated fluid nodes' m/ρ
+    fluid_mass: float = 0.0        #: total mass of the fluid nodes
 
 
 @dataclass
@@ -64,7 +67,7 @@ class FlowCounters:
 
     removed: int = 0           #: fluid nodes that left the domain
     inserted: int = 0          #: nodes inserted into large elements
-    node_removals: int = 0     #: nodes removed by close-pair removal
+    node_removals: int = 0     #: nodes merged or removed by node management
     wall_corrections: int = 0  #: node-steps whose wall crossing was undone
     merged: int = 0            #: nodes merged as coincident
     halvings: int = 0          #: time-step halvings
@@ -78,6 +81,8 @@ class _Step:
     merged: int
     node_time: float = 0.0
     sites: object = None
+    Kpress: object = None
+    cond: object = None
     K: object = None
     ML: np.ndarray = None
     G: list = None
@@ -160,8 +165,10 @@ class FlowSolver:
         #: Simulated time (s) and steps taken.
         self.t = 0.0
         self.step_count = 0
-        #: Mass per fluid node for the energies (kg, per metre in 2-D).
+        #: Mean mass per fluid node at the start (kg, per metre in 2-D).
         self.node_mass = None
+        #: Fluid volume at the start (alpha-shape measure, m^dim).
+        self.volume0 = None
         #: The last step's tessellation (of its start-of-step positions).
         self.tessellation = None
         self.history = []
@@ -177,7 +184,11 @@ class FlowSolver:
     def tessellate(self, validate=True):
         """Tessellation of the current nodes (alpha-shape with walls)."""
         s, c = self.state, self.config
-        return Tessellation(s.x, alpha=c.alpha, h=c.h, is_wall=s.is_wall, validate=validate,
+        h = c.h
+        if c.local_h:
+            from .shifting import local_spacing
+            h = local_spacing(s.x, c.h)
+        return Tessellation(s.x, alpha=c.alpha, h=h, is_wall=s.is_wall, validate=validate,
                             delaunay=c.delaunay,
                             solid=self._solid if self.walls.has_solids else None)
 
@@ -192,14 +203,28 @@ class FlowSolver:
         return c.dt_max if vmax == 0 else min(c.dt_max, c.cfl * c.h / vmax)
 
     def set_initial_pressure(self):
-        """Set ``p`` to the rest pressure of the initial configuration; returns its tessellation."""
+        """Set ``p`` to the rest pressure of the initial configuration and the nodes'
+        masses; returns its tessellation."""
         tess = self.tessellate()
         self.state.p = initial_pressure(tess, self.fluid.density, self._gravity,
                                         self.state.wall_normal)
-        ML = Assembler(tess).M_lumped()
-        fl = self.state.fluid
-        self.node_mass = self.fluid.density * float(np.sum(ML[fl])) / max(int(fl.sum()), 1)
+        self._init_masses(tess)
         return tess
+
+    def _init_masses(self, tess):
+        """The fluid's mass ``ρ V₀`` split over the fluid nodes by their lumped volumes.
+
+        The fluid nodes' lumped volumes add up to less than ``V₀``: the rest
+        sits on the wall nodes and shifts with every re-tessellation, so the
+        fluid nodes carry it (a proportional split), and the fluid mass stays
+        ``ρ V₀`` (node management moves mass, it never creates it).
+        """
+        s = self.state
+        ML = Assembler(tess).M_lumped()
+        self.volume0 = tess.volume
+        s.mass = initial_node_masses(ML, s.is_wall, self.fluid.density, tess.volume)
+        fl = s.fluid
+        self.node_mass = self.fluid.density * float(np.sum(ML[fl])) / max(int(fl.sum()), 1)
 
     # ------------------------------------------------------------ phases
     def _check_state(self):
@@ -240,20 +265,36 @@ class FlowSolver:
                 return tess, 0
         except ValueError:  # coincident within round-off: Qhull left nodes out
             pass
-        self.state, merged = nodes.merge_close(self.state, tol)
+        self.state, merged = nodes.merge_coincident(self.state, tol)
         if merged:
             logger.info("step %d: merged %d coincident node pair(s)", self.step_count, merged)
         return self.tessellate(validate=False), merged
 
+    def _thin_out(self):
+        """Phase 0: merge fluid pairs closer than ``merge_gamma h``, remove fluid nodes
+        closer than ``wall_gamma h`` to a wall; mass and momentum go to the nodes that
+        stay (:mod:`mfem_py.flow.nodes`)."""
+        c, s = self.config, self.state
+        drop = np.zeros(len(s.ids), bool)
+        if c.merge_gamma:
+            s.x, s.v, s.p, s.mass, drop = nodes.merge_close_pairs(
+                s.x, s.v, s.p, s.mass, s.fluid, c.merge_gamma * c.h)
+        if c.wall_gamma:
+            fl = s.fluid & ~drop
+            dw = np.full(len(s.ids), np.inf)
+            dw[fl] = self.walls.distance(s.x[fl])[0]
+            s.v, s.mass, near = nodes.remove_near_walls(s.x, s.v, s.mass, fl, dw,
+                                                        c.wall_gamma * c.h)
+            drop |= near
+        n = int(drop.sum())
+        if n:
+            self.state = s.subset(~drop)
+            self.counters.node_removals += n
+            logger.debug("step %d: node management removed %d node(s)", self.step_count + 1, n)
+
     def _tessellate(self):
-        """Phase 1: close-pair removal, re-tessellation, insertion sites."""
+        """Phase 1: re-tessellation (coincident nodes merged), insertion sites."""
         c = self.config
-        if c.remove_gamma:
-            self.state, n = nodes.merge_close(self.state, c.remove_gamma * c.h)
-            if n:
-                self.counters.node_removals += n
-                logger.debug("step %d: node management removed %d node(s)",
-                             self.step_count + 1, n)
         tess, merged = self._tessellate_merged()
         for k, v in tess.timings.items():
             self.timings["tess_" + k] += v
@@ -340,6 +381,7 @@ class FlowSolver:
         rhs_old = c.theta * (K @ p_old - Kpress @ p_old) if c.theta > 0 else 0.0
         cond = Condensation(Kpress, step.p_zero, 0.0 if step.p_film is None else step.p_film)
         self.pressure_solver.setup(cond.matrix, cond.condense(K) if Kpress is not K else None)
+        step.Kpress, step.cond = Kpress, cond
         self.timings["pressure_setup"] += self.pressure_solver.setup_time
         inverted = boundary.inversion_counter(step.tess, s.is_wall, c.h, c.inversion_tol)
         iso = s.fluid & ~active
@@ -374,6 +416,37 @@ class FlowSolver:
                         f"t = {self.t:.6g} s, even after {halvings} halvings of dt "
                         f"(dt = {dt:.3e} s)")
 
+    def _volume_correction(self, step, disp):
+        """Phase 6b: the position correction that undoes the step's measure change.
+
+        The projection makes ``K p`` (not ``-D M_L⁻¹ G p``) consistent, so the
+        moved velocity is not discretely divergence-free and the free-surface
+        rows are not constrained: each node's lumped measure changes by ``e``
+        under the step's displacement (connectivity fixed). ``K φ = -e``
+        (``φ = 0`` on the Dirichlet nodes, their error spread over the free
+        rows) and ``δx = -M_L⁻¹ G φ`` undo it, a position-only projection with
+        the pressure matrix whose preconditioner is already set up. With
+        ``volume_relax``, a share of the fluid's volume deficit against ``V₀``
+        (the alpha-shape measure plus the isolated nodes' ``m/ρ``) is restored
+        too. Returns the correction of the displacements.
+        """
+        from .volume_correction import correction_rhs, nodal_area_change
+        c, s, tess, ML = self.config, self.state, step.tess, step.ML
+        movable = s.fluid & step.active
+        e = nodal_area_change(tess.points, tess.simplices[tess.kept_simplices], disp)
+        w = np.where(movable, ML, 0.0)
+        fixed = step.cond.fixed
+        rhs = c.volume_correction * correction_rhs(e, fixed, w)
+        if c.volume_relax and w.sum() > 0:
+            target = self.volume0 - float(np.sum(s.mass[tess.isolated])) / self.fluid.density
+            rhs[~fixed] += c.volume_relax * (target - tess.volume) * w[~fixed] / w.sum()
+        # a tolerance of 1e-3 of the correction is far below the error it removes
+        x, _ = self.pressure_solver.solve(rhs[step.cond.free], rtol=1e-3)
+        phi = step.cond.expand(x) * (~fixed)
+        inv = np.where(ML > 0, 1.0 / np.where(ML > 0, ML, 1.0), 0.0)
+        dx = -np.column_stack([G_k @ phi for G_k in step.G]) * inv[:, None]
+        return np.where(movable[:, None], dx, 0.0)
+
     def _move(self, step, v_new, p_new, disp):
         """Phase 7: the new velocities and pressures; nodes move by ``disp``."""
         s = self.state
@@ -381,35 +454,61 @@ class FlowSolver:
         s.p = np.where(step.active, p_new, 0.0)
         s.x = s.x + disp
 
+    def _shift(self, step, n_new):
+        """Phase 8b: particle shifting of the interior fluid nodes toward uniform spacing,
+        their velocity and pressure corrected to first order with this step's
+        lumped-projected gradients (free-surface nodes stay: moving them would move
+        the surface). ``n_new`` nodes were appended since the tessellation."""
+        from .shifting import shift_displacement
+        c, s, tess = self.config, self.state, step.tess
+        n0 = len(tess.points)
+        move = np.zeros(len(s.ids), bool)
+        move[:n0] = tess.in_kept & ~tess.free_surface & ~tess.is_wall
+        dx = shift_displacement(s.x, move, c.h, c.shift, c.cfl * c.h)
+        ML_safe = np.where(step.ML > 0, step.ML, 1.0)[:, None]
+        d = s.x.shape[1]
+        dxo = dx[:n0]
+        for k in range(d):
+            grad = np.column_stack([G_k @ s.v[:n0, k] for G_k in step.G]) / ML_safe
+            s.v[:n0, k] += np.sum(grad * dxo, axis=1)
+        grad_p = np.column_stack([G_k @ s.p[:n0] for G_k in step.G]) / ML_safe
+        s.p[:n0] += np.sum(grad_p * dxo, axis=1)
+        s.x += dx
+        return dx
+
     def _manage_nodes(self, step, dt, disp):
-        """Phase 8: inserted nodes join, wall crossings are undone, escaped nodes removed.
+        """Phase 8: inserted nodes join, shifting, walls keep fluid out, escaped nodes go.
 
         The inserted nodes join at the end of the step (one tessellation per
-        step), with their state interpolated from this step's result. A
-        fluid node whose move crossed a wall keeps only the tangential part
-        of it (:meth:`~mfem_py.walls.Walls.keep_out`); one outside the
-        walls' domain has left the case and is removed.
+        step), with their state interpolated from this step's result and
+        their mass taken from the element's nodes. A fluid node that would
+        end in or too near a wall is kept out (:meth:`~mfem_py.walls.Walls.keep_out`);
+        one outside the walls' domain has left the case and is removed.
         Returns ``(removed, corrected)``.
         """
-        s = self.state
+        c, s = self.config, self.state
         fluid_now = s.fluid
         if step.sites is not None:
             xn, vn, pn = nodes.inserted_state(step.sites, s.v, s.p, dt)
-            self.state = s = s.append_fluid(xn, vn, pn)
+            mn = nodes.inserted_masses(s, step.sites, step.ML)
+            self.state = s = s.append_fluid(xn, vn, pn, mn)
             self.counters.inserted += len(xn)
             logger.debug("step %d: node management inserted %d node(s)", self.step_count + 1,
                          len(xn))
             fluid_now = np.r_[fluid_now, np.ones(len(xn), bool)]
             disp = np.vstack([disp, dt * vn])
+        if c.shift:
+            disp = disp + self._shift(step, len(s.ids) - len(step.tess.points))
         removed = corrected = 0
         f = np.flatnonzero(fluid_now)
         x1, v1 = s.x[f], s.v[f]
-        back = self.walls.keep_out(x1 - disp[f], x1, v1, self.t, self.t + dt)
+        clearance = None if c.wall_clearance is None else c.wall_clearance * c.h
+        back = self.walls.keep_out(x1 - disp[f], x1, v1, self.t, self.t + dt, clearance)
         if back.any():
             corrected = int(back.sum())
             s.x[f], s.v[f] = x1, v1
-            logger.info("step %d: %d fluid node(s) would cross a wall; normal motion undone",
-                        self.step_count + 1, corrected)
+            logger.info("step %d: %d fluid node(s) kept out of a wall", self.step_count + 1,
+                        corrected)
         out = self.walls.escaped(s.x) & fluid_now
         if out.any():
             removed = int(out.sum())
@@ -418,24 +517,24 @@ class FlowSolver:
             self.state = s.subset(~out)
         return removed, corrected
 
-    def _record(self, step, dt, v_new, disp, info, halvings, removed):
-        """Phase 9: the step's diagnostics (energies with a constant mass per fluid node)."""
+    def _record(self, step, dt, v_new, disp, info, halvings, removed, mass):
+        """Phase 9: the step's diagnostics; energies with the nodes' masses, ``PE`` from
+        ``y = 0`` along the upward direction."""
         fluid = step.tess.is_wall == 0
-        if self.node_mass is None:
-            self.node_mass = self.fluid.density * float(np.sum(step.ML[fluid])) / \
-                max(int(fluid.sum()), 1)
-        m = self.node_mass * fluid
         x_new = step.tess.points + disp
         s = self.state
+        iso = fluid & ~step.active
         rec = StepRecord(
             step=self.step_count, t=self.t, dt=dt, n_nodes=len(s.ids),
             n_fluid=int(s.fluid.sum()), volume=step.tess.volume,
-            kinetic_energy=float(0.5 * np.sum(m * np.sum(v_new ** 2, axis=1))),
-            potential_energy=float(-np.sum(m * (x_new @ self._gravity))),
+            kinetic_energy=float(0.5 * np.sum(mass * np.sum(v_new ** 2, axis=1))),
+            potential_energy=float(-np.sum(mass * (x_new @ self._gravity))),
             max_speed=float(np.max(np.linalg.norm(v_new[fluid], axis=1), initial=0.0)),
             cg_iterations=info.iterations, cg_residual=info.residual, halvings=halvings,
             removed=removed, merged=step.merged, n_free_surface=int(step.tess.free_surface.sum()),
-            n_isolated=int((fluid & ~step.active).sum()))
+            n_isolated=int(iso.sum()),
+            isolated_volume=float(np.sum(mass[iso])) / self.fluid.density,
+            fluid_mass=float(np.sum(s.mass)))
         self.history.append(rec)
         return rec
 
@@ -446,12 +545,21 @@ class FlowSolver:
         self._check_state()
         dt = self._time_step(dt)
         t0 = time.perf_counter()
+        merged = 0
+        if self.state.mass is None:  # no set_initial_pressure: masses of the first state
+            tess, merged = self._tessellate_merged()
+            self._init_masses(tess)
+        self._thin_out()
         step = self._tessellate()
+        step.merged += merged
         t1 = time.perf_counter()
         self._assemble(step)
         t2 = time.perf_counter()
         self._boundary_conditions(step)
         dt, v_new, p_new, disp, info, halvings = self._solve_step(step, dt)
+        if self.config.volume_correction:
+            disp = disp + self._volume_correction(step, disp)
+        mass = self.state.mass.copy()  # the step's nodes, before insertion takes from them
         self._move(step, v_new, p_new, disp)
         removed, corrected = self._manage_nodes(step, dt, disp)
         k = self.counters
@@ -462,7 +570,7 @@ class FlowSolver:
         self.t += dt
         self.step_count += 1
         self.tessellation = step.tess
-        rec = self._record(step, dt, v_new, disp, info, halvings, removed)
+        rec = self._record(step, dt, v_new, disp, info, halvings, removed, mass)
         total = time.perf_counter() - tw
         tm = self.timings
         tm["tessellation"] += t1 - t0 - step.node_time

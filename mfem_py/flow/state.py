@@ -30,6 +30,11 @@ class ParticleState:
         Index of each wall node's wall in the case's
         :class:`~mfem_py.walls.Walls`, -1 for fluid nodes (default: wall 0
         for every wall node).
+    mass : ndarray, shape (N,), optional
+        Mass of each fluid node (kg; per metre of depth in 2-D), 0 on wall
+        nodes: the fluid's ``ρ V₀`` split by the lumped volumes at the start
+        (:func:`mfem_py.flow.energy.initial_node_masses`) and moved between
+        nodes by node management. ``None`` until the solver sets it.
     """
 
     ids: np.ndarray
@@ -39,6 +44,7 @@ class ParticleState:
     is_wall: np.ndarray
     wall_normal: np.ndarray
     wall_id: np.ndarray = None
+    mass: np.ndarray = None
 
     def __post_init__(self):
         n = len(self.ids)
@@ -57,6 +63,11 @@ class ParticleState:
             self.wall_id = np.where(self.is_wall, 0, -1)
         elif np.shape(self.wall_id) != (n,) or np.any((self.wall_id >= 0) != self.is_wall):
             raise ValueError("wall_id must have shape (N,), >= 0 exactly on wall nodes")
+        if self.mass is not None:
+            self.mass = np.asarray(self.mass, float)
+            if self.mass.shape != (n,) or not np.all(np.isfinite(self.mass)) or \
+                    np.any(self.mass < 0):
+                raise ValueError(f"mass must be a finite non-negative ({n},) array")
 
     @classmethod
     def from_points(cls, points, is_wall, wall_normal=None, velocity=None, wall_id=None):
@@ -100,13 +111,17 @@ class ParticleState:
     def subset(self, keep):
         """The state restricted to the nodes ``keep`` (bool mask or indices)."""
         return ParticleState(self.ids[keep], self.x[keep], self.v[keep], self.p[keep],
-                             self.is_wall[keep], self.wall_normal[keep], self.wall_id[keep])
+                             self.is_wall[keep], self.wall_normal[keep], self.wall_id[keep],
+                             None if self.mass is None else self.mass[keep])
 
-    def append_fluid(self, x, v, p):
+    def append_fluid(self, x, v, p, mass=None):
         """The state with fluid nodes appended (new ids above the largest)."""
         k, d = x.shape
+        if (mass is None) != (self.mass is None):
+            raise ValueError("appended nodes need masses exactly when the state has them")
         start = self.ids.max() + 1 if len(self.ids) else 0
         return ParticleState(
             np.r_[self.ids, start + np.arange(k)], np.vstack([self.x, x]),
             np.vstack([self.v, v]), np.r_[self.p, p], np.r_[self.is_wall, np.zeros(k, bool)],
-            np.vstack([self.wall_normal, np.zeros((k, d))]), np.r_[self.wall_id, np.full(k, -1)])
+            np.vstack([self.wall_normal, np.zeros((k, d))]), np.r_[self.wall_id, np.full(k, -1)],
+            None if mass is None else np.r_[self.mass, mass])

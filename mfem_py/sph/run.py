@@ -5,6 +5,7 @@ import numpy as np
 
 from ..driver import Simulation
 
+from ..gauges import nearest_neighbour_distance
 from .equations import interpolate
 from .integrator import SimulationDiverged
 from .output import state_fields
@@ -99,7 +100,12 @@ class SPHSimulation(Simulation):
         m, rho, v = P.m[fl], P.rho[fl], P.v[fl]
         V, M = float((m / rho).sum()), float(m.sum())
         e = s.energies()
+        nn = nearest_neighbour_distance(P.x[fl]) / self.spacing
+        wall = self.case.walls.distance(P.x[fl])[0] / self.spacing
         return {"dt": self._dt, "mass": M, "mass_change_pct": 100 * (M / self.M0 - 1),
+                "nn_min": float(nn.min(initial=np.inf)),
+                "nn_p1": float(np.percentile(nn, 1)) if nn.size else float("nan"),
+                "wall_min": float(wall.min(initial=np.inf)),
                 "volume": V, "volume_change_pct": 100 * (V / self.V0 - 1),
                 "max_density_dev_pct": 100 * float(np.abs(rho / P.rho0[fl] - 1).max()),
                 "kinetic_energy": e["kinetic"], "potential_energy": e["potential"],

@@ -8,6 +8,7 @@ import numpy as np
 
 from .base import WallCondition
 from .geometry import WallGeometry
+from .keepout import keep_out as _keep_clear
 from .noslip import NoSlip
 from .slip import Slip
 
@@ -162,13 +163,20 @@ class Walls:
                 out[wall_id == k] = w.condition.offset(t1) - w.condition.offset(t0)
         return out
 
-    def keep_out(self, x0, x1, v, t0, t1):
-        """Undo the normal part of moves ``x0 → x1`` that cross a wall; returns the mask.
+    def keep_out(self, x0, x1, v, t0, t1, clearance=None):
+        """Keep fluid nodes moving ``x0 → x1`` out of the walls; returns the mask of those moved.
 
-        The crossing is found in each wall's own frame (its offset at ``t0``
-        and ``t1`` taken off), so a moving wall that sweeps over a node
-        pushes it along. The node keeps its tangential motion and its normal
-        velocity becomes the wall's. ``x1`` and ``v`` are modified in place.
+        Without ``clearance``, the normal part of a move that crosses a wall
+        is undone (the node keeps its tangential motion and its normal
+        velocity becomes the wall's). With ``clearance`` (m), a node ending
+        closer than that to a wall it approached from the fluid side (or
+        beyond it) is put that far inside along the wall's normal and loses
+        its velocity into the wall (:func:`mfem_py.walls.keepout.keep_out`):
+        undoing the normal part leaves nodes arbitrarily close to the wall,
+        where every later arrival stops too, and they stack. Both work in
+        each wall's own frame (its offsets at ``t0`` and ``t1`` taken off),
+        so a moving wall pushes the nodes it sweeps over. ``x1`` and ``v``
+        are modified in place.
         """
         crossed = np.zeros(len(x0), bool)
         for w in self.walls:
@@ -177,6 +185,12 @@ class Walls:
                 continue
             off0, off1, u = c.offset(t0), c.offset(t1), c.wall_velocity(t1)
             y0, y1 = x0 - off0, x1 - off1
+            if clearance is not None:
+                y, vr, hit_w = _keep_clear(y0, y1, v - u, g.facets, g.facet_normals, clearance)
+                x1[hit_w] = y[hit_w] + off1
+                v[hit_w] = vr[hit_w] + u
+                crossed |= hit_w
+                continue
             hit_w = np.zeros(len(x0), bool)
             for _ in range(g.dim):  # a move through a corner crosses two facets
                 k = g.crossings(y0, y1)

@@ -1,0 +1,116 @@
+"""Tests for node removal/insertion with mass redistribution, the wall keep-out and shifting."""
+import numpy as np
+import pytest
+
+from mfem_py.flow.nodes import (insertion_masses, merge_close_pairs, mutual_close_pairs,
+                                remove_near_walls)
+from mfem_py.flow.shifting import local_spacing, shift_displacement
+from mfem_py.walls import tank
+from mfem_py.walls.keepout import keep_out, segment_frames
+
+
+def test_mutual_pairs_are_disjoint():
+    x = np.array([[0.0, 0.0], [0.1, 0.0], [0.15, 0.0], [1.0, 1.0], [1.05, 1.0]])
+    i, j = mutual_close_pairs(x, np.ones(5, bool), 0.2)
+    assert sorted(zip(i.tolist(), j.tolist())) == [(1, 2), (3, 4)]
+    i, j = mutual_close_pairs(x, np.array([True, True, False, True, False]), 0.2)
+    assert list(zip(i.tolist(), j.tolist())) == [(0, 1)]
+
+
+def test_merge_conserves_mass_momentum_and_centre():
+    x = np.array([[0.0, 0.0], [0.1, 0.0], [0.15, 0.0], [1.0, 1.0]])
+    v = np.array([[1.0, 0.0], [0.0, 1.0], [3.0, 0.0], [0.0, 0.0]])
+    m = np.array([1.0, 2.0, 3.0, 0.0])
+    fluid = np.array([True, True, True, False])
+    x2, v2, p2, m2, drop = merge_close_pairs(x, v, np.zeros(4), m, fluid, 0.2, passes=3)
+    keep = ~drop
+    assert m2[keep].sum() == pytest.approx(6.0)
+    np.testing.assert_allclose((m2[keep, None] * v2[keep]).sum(0), (m[:, None] * v).sum(0))
+    np.testing.assert_allclose((m2[keep, None] * x2[keep]).sum(0), (m[:, None] * x).sum(0))
+    assert drop.sum() == 2 and not drop[3]
+
+
+def test_wall_removal_gives_mass_to_neighbours():
+    x = np.array([[0.5, 0.01], [0.5, 0.1], [0.6, 0.1], [0.4, 0.1], [2.0, 2.0]])
+    v = np.array([[0.0, -3.0], [1.0, 0.0], [1.0, 0.0], [1.0, 0.0], [0.0, 0.0]])
+    m = np.array([3.0, 1.0, 1.0, 1.0, 1.0])
+    fl = np.ones(5, bool)
+    dw = np.array([0.01, 0.1, 0.1, 0.1, 2.0])
+    v2, m2, drop = remove_near_walls(x, v, m, fl, dw, 0.02, k=3)
+    np.testing.assert_array_equal(drop, [True, False, False, False, False])
+    assert m2[~drop].sum() == pytest.approx(m.sum())
+    np.testing.assert_allclose(m2[1:4], 2.0)
+    np.testing.assert_allclose((m2[:, None] * v2)[~drop].sum(0), (m[:, None] * v).sum(0))
+
+
+def test_insertion_takes_the_lumped_share():
+    # one triangle of area 1/2, lumped volumes 1/6 each: the centroid node takes 1/6
+    mass = np.array([2.0, 2.0, 2.0])
+    lumped = np.full(3, 1.0 / 6.0)
+    N = np.full((1, 3), 1.0 / 3.0)
+    m, new = insertion_masses(mass, lumped, np.array([[0, 1, 2]]), N, np.array([0.5]), 2)
+    assert new[0] == pytest.approx(2.0 * 3 * (1 / 18) / (1 / 6))
+    assert m.sum() + new.sum() == pytest.approx(6.0)
+    # a node in many split elements gives at most half its mass
+    m, new = insertion_masses(mass, lumped, np.array([[0, 1, 2]] * 4), np.repeat(N, 4, 0),
+                              np.full(4, 0.5), 2)
+    assert m.min() == pytest.approx(1.0) and m.sum() + new.sum() == pytest.approx(6.0)
+
+
+def test_keep_out_reflects_and_stops_normal_motion():
+    g = tank(1.0, 0.5)
+    seg, inward = g.facets, g.facet_normals
+    x0 = np.array([[0.5, 0.05], [0.95, 0.2], [0.5, 0.3], [0.02, 0.01]])
+    x1 = np.array([[0.5, -0.03], [1.04, 0.2], [0.5, 0.2], [-0.01, -0.01]])
+    v = np.array([[1.0, -2.0], [3.0, 1.0], [0.0, -1.0], [-1.0, -1.0]])
+    x, u, moved = keep_out(x0, x1, v, seg, inward, 0.02)
+    np.testing.assert_allclose(x[0], [0.5, 0.03])       # penetration reflected
+    np.testing.assert_allclose(x[1], [0.96, 0.2])       # reflected off the right wall
+    np.testing.assert_allclose(x[2], x1[2])             # well inside: untouched
+    np.testing.assert_allclose(x[3], [0.02, 0.02])      # corner: the clearance from both
+    np.testing.assert_allclose(u[0], [1.0, 0.0])
+    np.testing.assert_allclose(u[1], [0.0, 1.0])
+    np.testing.assert_allclose(u[3], [0.0, 0.0])
+    np.testing.assert_array_equal(moved, [True, True, False, True])
+    # above the wall top nothing is done
+    x, _, moved = keep_out([[0.95, 0.6]], [[1.05, 0.6]], [[1.0, 0.0]], seg, inward, 0.02)
+    assert not moved[0]
+
+
+def test_segment_frames():
+    t, L, n = segment_frames(np.array([[[0.0, 0.0], [2.0, 0.0]]]), [[0.0, -5.0]])
+    np.testing.assert_allclose([t[0], n[0]], [[1.0, 0.0], [0.0, -1.0]])
+    assert L[0] == 2.0
+    with pytest.raises(ValueError):
+        segment_frames(np.zeros((1, 2, 2)), [[0.0, 1.0]])
+
+
+def test_shifting_vanishes_on_a_lattice_and_spreads_a_pair():
+    g = np.stack(np.meshgrid(np.arange(7.0), np.arange(7.0)), -1).reshape(-1, 2) * 0.1
+    inner = np.all((g > 0.15) & (g < 0.45), axis=1)
+    dx = shift_displacement(g, inner, 0.1, 0.04, 0.025)
+    assert np.abs(dx).max() < 1e-12
+    x = g.copy()
+    k = np.flatnonzero(inner)[0]
+    x[k] += [0.06, 0.0]                      # 0.04 from its right neighbour
+    dx = shift_displacement(x, inner, 0.1, 0.04, 0.025)
+    assert dx[k, 0] < 0 and dx[k + 1, 0] > 0  # pushed apart
+    assert np.linalg.norm(dx, axis=1).max() <= 0.01 + 1e-15
+    h = local_spacing(g, 0.1)
+    np.testing.assert_allclose(h[inner], 0.1)
+
+
+def test_nodal_area_change_and_correction_rhs():
+    from mfem_py.flow.volume_correction import correction_rhs, nodal_area_change
+    pts = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0]])
+    tri = np.array([[0, 1, 2], [1, 3, 2]])
+    u = np.zeros((4, 2))
+    u[3] = [0.5, 0.5]                    # node 3 moves out: triangle 2 grows by 0.5
+    e = nodal_area_change(pts, tri, u)
+    np.testing.assert_allclose(e, [0.0, 0.5 / 3, 0.5 / 3, 0.5 / 3])
+    assert e.sum() == pytest.approx(0.5)
+    fixed = np.array([False, False, False, True])
+    rhs = correction_rhs(e, fixed, np.ones(4))
+    assert rhs[3] == 0 and rhs.sum() == pytest.approx(-e.sum())
+    # rigid motion: no change
+    assert np.abs(nodal_area_change(pts, tri, np.full((4, 2), 0.3))).max() < 1e-15
