@@ -167,7 +167,7 @@ class _Frames:
             self.paths.append(path)
 
 
-def _loop(sim, case, recorder, frames, progress):
+def _loop(sim, case, recorder, frames, progress, callback=None):
     """Step to the end time; returns the error a method stopped with (or None)."""
     from threadpoolctl import threadpool_limits
     try:
@@ -178,6 +178,8 @@ def _loop(sim, case, recorder, frames, progress):
                 row = sim.advance(case.t_end)
                 if row is not None:
                     full = recorder.record(row)
+                    if callback is not None:
+                        callback(sim, full)
                     if progress is not None:
                         extra = {"Z": full["Z"]} if "Z" in full else {}
                         progress.update(sim.step_count, sim.t, full["dt"], full["n_fluid"],
@@ -216,7 +218,7 @@ def _params(case, sim, method):
 
 
 def run(case, method="mfem", out=None, progress=None, write_vtu=True, write_images=True,
-        label=None, **options):
+        label=None, callback=None, **options):
     """Run ``case`` with ``method`` and (optionally) write every output into ``out``.
 
     Parameters
@@ -229,6 +231,8 @@ def run(case, method="mfem", out=None, progress=None, write_vtu=True, write_imag
     write_vtu, write_images : bool
     label : str, optional
         Curve label of the plots (default: method and spacing).
+    callback : callable, optional
+        ``callback(sim, row)`` after every recorded row.
     **options
         The method's options (:class:`~mfem_py.flow.run.MFEMSimulation`,
         :class:`~mfem_py.sph.run.SPHSimulation`).
@@ -255,7 +259,7 @@ def run(case, method="mfem", out=None, progress=None, write_vtu=True, write_imag
     if sim.records_initial:
         recorder.record(sim.row())
     frames.due(sim)
-    error = _loop(sim, case, recorder, frames, progress)
+    error = _loop(sim, case, recorder, frames, progress, callback)
     summary = _summary(sim, recorder, time.perf_counter() - t0, time.process_time() - c0, error)
     ref = reference_for(case)
     res = RunResult(params, recorder.series, recorder.probes, summary)

@@ -120,7 +120,8 @@ def test_result_structure_matches_the_mfem_driver(tmp_path):
     mfem_only_series = {"cg_iterations", "halvings", "removed", "wall_corrections",
                         "domain_volume", "isolated_volume", "dissipation"}
     assert set(mf.series) - mfem_only_series <= set(sp.series)
-    mfem_only_summary = {"removed_nodes", "wall_corrections", "merged_nodes", "inserted_nodes"}
+    mfem_only_summary = {"removed_nodes", "wall_corrections", "merged_nodes", "inserted_nodes",
+                         "E0"}
     assert set(mf.summary) - mfem_only_summary <= set(sp.summary)
     mfem_only_params = {"alpha", "theta", "stabilization", "dt_max",  # alpha: alpha-shape
                         "config", "pressure_solver", "delaunay"}

@@ -40,7 +40,10 @@ class MFEMSimulation(Simulation):
                                  pressure_solver=pressure_solver)
         self.tess0 = self.solver.set_initial_pressure()
         self.V0 = self.tess0.volume
-        self.M0 = float(np.sum(self.solver.state.mass))
+        s = self.solver.state
+        self.M0 = float(np.sum(s.mass))
+        #: Energy at rest at t = 0 (J; per metre in 2-D): the potential energy from y = 0.
+        self.E0 = float(-np.sum(s.mass * (s.x @ np.asarray(case.fluid.gravity, float))))
         self.spacing = case.h
         self.cell_offset = 0.0
         self.dissipated = 0.0
@@ -134,7 +137,7 @@ class MFEMSimulation(Simulation):
     def summary(self):
         k, sol = self.solver.counters, self.solver
         return {"removed_nodes": k.removed, "wall_corrections": k.wall_corrections,
-                "merged_nodes": k.merged, "inserted_nodes": k.inserted,
+                "merged_nodes": k.merged, "inserted_nodes": k.inserted, "E0": self.E0,
                 "timings": dict(sol.timings)}
 
     def params(self):

@@ -454,17 +454,19 @@ class FlowSolver:
         s.p = np.where(step.active, p_new, 0.0)
         s.x = s.x + disp
 
-    def _shift(self, step, n_new):
+    def _shift(self, step, dt):
         """Phase 8b: particle shifting of the interior fluid nodes toward uniform spacing,
         their velocity and pressure corrected to first order with this step's
         lumped-projected gradients (free-surface nodes stay: moving them would move
-        the surface). ``n_new`` nodes were appended since the tessellation."""
+        the surface). The shift scales with the step's largest advection
+        ``max|v| Δt``, so a fluid at rest is not moved."""
         from .shifting import shift_displacement
         c, s, tess = self.config, self.state, step.tess
         n0 = len(tess.points)
         move = np.zeros(len(s.ids), bool)
         move[:n0] = tess.in_kept & ~tess.free_surface & ~tess.is_wall
-        dx = shift_displacement(s.x, move, c.h, c.shift, c.cfl * c.h)
+        advect = dt * float(np.max(np.linalg.norm(s.v[s.fluid], axis=1), initial=0.0))
+        dx = shift_displacement(s.x, move, c.h, c.shift, advect)
         ML_safe = np.where(step.ML > 0, step.ML, 1.0)[:, None]
         d = s.x.shape[1]
         dxo = dx[:n0]
@@ -498,7 +500,7 @@ class FlowSolver:
             fluid_now = np.r_[fluid_now, np.ones(len(xn), bool)]
             disp = np.vstack([disp, dt * vn])
         if c.shift:
-            disp = disp + self._shift(step, len(s.ids) - len(step.tess.points))
+            disp = disp + self._shift(step, dt)
         removed = corrected = 0
         f = np.flatnonzero(fluid_now)
         x1, v1 = s.x[f], s.v[f]
