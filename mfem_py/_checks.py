@@ -3,14 +3,18 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["as_points", "check_positive", "check_indices", "find_duplicates"]
+__all__ = ["as_points", "check_positive", "check_indices", "find_duplicates", "point_values"]
 
 
 def as_points(points, name="points", dims=(2, 3)):
     """Return ``points`` as a C-contiguous float64 ``(N, dim)`` array, or raise ``ValueError``.
 
-    Checks the shape, the dimension, and that every coordinate is finite.
+    Checks the shape, the dimension, that the coordinates are real (numpy
+    would drop an imaginary part with only a ``ComplexWarning``) and that
+    every coordinate is finite.
     """
+    if np.iscomplexobj(points):
+        raise ValueError(f"{name} must be real coordinates, got a complex array")
     try:
         p = np.ascontiguousarray(points, dtype=np.float64)
     except (TypeError, ValueError) as err:
@@ -64,3 +68,21 @@ def check_indices(idx, n, name):
         raise ValueError(f"{name}: node indices out of range [0, {n}): "
                          f"min {arr.min()}, max {arr.max()}")
     return arr
+
+
+def point_values(values, n, name="f"):
+    """Return the result of a user function ``name(x)`` at ``n`` points as an ``(n,)`` float array.
+
+    A scalar (a constant function) is broadcast to ``(n,)``. Anything else
+    must be one real value per point; otherwise ``ValueError`` says what the
+    function must return and what it returned.
+    """
+    v = np.asarray(values)
+    if np.iscomplexobj(v) or not (np.issubdtype(v.dtype, np.number) or v.dtype == bool):
+        raise ValueError(f"{name}(x) must return real numbers, got dtype {v.dtype}")
+    if v.ndim == 0:
+        return np.full(n, float(v))
+    if v.shape != (n,):
+        raise ValueError(f"{name}(x) must return one value per point, shape ({n},) for x of "
+                         f"shape ({n}, dim); it returned shape {v.shape}")
+    return v.astype(float, copy=False)

@@ -40,6 +40,7 @@ from skfem.quadrature import get_quadrature
 from skfem.refdom import RefTet, RefTri
 
 from . import models
+from ._checks import point_values
 
 logger = logging.getLogger(__name__)
 
@@ -291,10 +292,15 @@ class Assembler:
         return [asm(models.gradient_form(k), self.bases("G")) for k in range(self.tess.dim)]
 
     def load(self, f):
-        """Load vector ``f_i = ∫ f N_i`` for a callable ``f(x)``, ``x`` of shape ``(n, dim)``."""
+        """Load vector ``f_i = ∫ f N_i`` for a callable ``f(x)``, ``x`` of shape ``(n, dim)``.
+
+        ``f`` must return one real value per point, shape ``(n,)``; a scalar
+        (a constant source, e.g. ``lambda x: 1.0``) is broadcast. Any other
+        result raises ``ValueError`` naming the shape it had.
+        """
         if not callable(f):
             raise ValueError("f must be a callable f(x) with x of shape (n, dim)")
-        return asm(models.source_load(f), self.bases("load"))
+        return asm(models.source_load(lambda x: point_values(f(x), len(x))), self.bases("load"))
 
     def flow_operators(self):
         """``(K, M_lumped, G)`` assembled in one pass over shared sparsity.
@@ -379,7 +385,7 @@ class Assembler:
             uh = b.interpolate(u)
             d, ne, nq = b.xq.shape
             x = b.xq.reshape(d, -1).T
-            e = np.asarray(uh).reshape(-1) - exact(x)
+            e = np.asarray(uh).reshape(-1) - point_values(exact(x), len(x), "exact")
             g = uh.grad.reshape(d, -1).T - exact_grad(x)
             w = b.dx.reshape(-1)
             l2 += float(np.sum(w * e ** 2))

@@ -41,7 +41,9 @@ def solve_poisson(points, f, dirichlet_nodes, dirichlet_values=0.0, alpha=None, 
     ----------
     points : array_like, shape (N, dim)
     f : callable
-        Source ``f(x)``, ``x`` of shape ``(n, dim)``.
+        Source ``f(x)``, ``x`` of shape ``(n, dim)``, returning one value per
+        point, shape ``(n,)``; a scalar return (a constant source) is
+        broadcast. Other shapes raise ``ValueError``.
     dirichlet_nodes : array_like of int or bool mask
         Nodes where ``u`` is prescribed (typically those on ``∂Ω``).
     dirichlet_values : float or array_like

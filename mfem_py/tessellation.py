@@ -61,7 +61,7 @@ DELAUNAY_BACKENDS = ("auto", "qhull", "triangle")
 
 #: Relative measure below which a simplex counts as flat (zero measure).
 FLAT_TOL = 1e-10
-#: Node distance, relative to the cloud's extent, below which two nodes coincide.
+#: Node distance, relative to the node spacing ``h``, below which two nodes coincide.
 _ROUNDOFF = 1e-12
 
 
@@ -250,11 +250,21 @@ class Tessellation:
 
     def __init__(self, points, alpha=None, h=None, is_wall=None, delta=1e-9,
                  sliver=0.01, qhull_options=None, incremental=False, validate=True,
-                 delaunay="auto", _delaunay=None, _insert_time=0.0):
+                 delaunay="auto", _delaunay=None, _insert_time=0.0, _shift=None):
         p = as_points(points)
         n, d = p.shape
         self.points = p
         self.dim = d
+        # Every geometric test runs on coordinates relative to the lower corner of
+        # the bounding box: in absolute coordinates far from the origin (a tank at
+        # real-world coordinates) Qhull and the sphere comparisons lose the digits
+        # of the offset and called nodes 0.05 apart coincident (offset 1e6). The
+        # corner rather than the centre: a cloud whose corner is the origin (the
+        # usual case) is then tessellated bit for bit as without the shift.
+        #: Lower corner of the bounding box, subtracted before every geometric computation.
+        self.shift = p.min(axis=0) if _shift is None else _shift
+        pl = p - self.shift
+        self._local = pl
         if n < d + 1:
             raise ValueError(f"need at least {d + 1} nodes for a {d}-D tessellation, got {n}")
         if alpha is not None:
@@ -286,8 +296,7 @@ class Tessellation:
                 raise CoincidentNodesError(
                     f"{len(dup)} duplicate node pair(s), first {dup[:5].tolist()}; "
                     "merge coincident nodes before tessellating")
-            centred = p - p.mean(axis=0)
-            sv = np.linalg.svd(centred[:: max(1, n // 20000)], compute_uv=False)
+            sv = np.linalg.svd((pl - pl.mean(axis=0))[:: max(1, n // 20000)], compute_uv=False)
             if sv[-1] <= 1e-12 * sv[0]:
                 what = "collinear" if d == 2 else "coplanar"
                 raise ValueError(f"all nodes are {what} (flat {d}-D cloud): cannot tessellate")
@@ -309,7 +318,7 @@ class Tessellation:
             t0 -= _insert_time
         elif backend == "qhull":
             try:
-                tri = Delaunay(p, qhull_options=qhull_options, incremental=incremental)
+                tri = Delaunay(pl, qhull_options=qhull_options, incremental=incremental)
             except QhullError as err:
                 first = str(err).strip().splitlines()[0] if str(err).strip() else "Qhull error"
                 raise ValueError(f"Delaunay tessellation failed (degenerate cloud?): {first}") \
@@ -323,7 +332,7 @@ class Tessellation:
             self.simplices = np.ascontiguousarray(tri.simplices, dtype=np.int64)
             self.neighbors = np.ascontiguousarray(tri.neighbors, dtype=np.int64)
         else:
-            self.simplices, self.neighbors = _triangle_delaunay(p)
+            self.simplices, self.neighbors = _triangle_delaunay(pl)
             used = np.zeros(n, bool)
             used[self.simplices.ravel()] = True
             if not used.all():
@@ -333,12 +342,14 @@ class Tessellation:
                     f"(first {lost[:5].tolist()}); merge them before tessellating")
         self._incremental = incremental or _delaunay is not None
         #: Qhull's ``scipy.spatial.Delaunay`` object (``None`` with the Triangle
-        #: backend, and after :meth:`add_points` has taken it over).
+        #: backend, and after :meth:`add_points` has taken it over). It holds the
+        #: points relative to the bounding box's lower corner (``points - shift``): use
+        #: :meth:`find_simplex`, which shifts its input the same way.
         self.delaunay = tri
         self._trifinder = None
         t1 = time.perf_counter()
 
-        verts = p[self.simplices]
+        verts = pl[self.simplices]
         # squared edge lengths per simplex (one (S, d) temporary per edge: memory O(S))
         lmax = np.zeros(len(verts))
         lmin = np.full(len(verts), np.inf)
@@ -355,18 +366,16 @@ class Tessellation:
         #: Shortest Delaunay edge: the closest pair of nodes is always joined by
         #: a Delaunay edge, so this is the smallest node distance.
         self.min_edge = float(np.sqrt(lmin.min()))
+        if h is None:
+            h = float(np.sqrt(np.median(np.concatenate(elen))))
         if backend == "triangle":
             # Triangle's exact predicates keep nodes that coincide within round-off
             # (Qhull leaves them out): report them the same way.
-            bound = 2.0 * float(np.abs(p).max())  # >= the extent, and cheap
-            extent = bound if self.min_edge > _ROUNDOFF * bound else \
-                float(np.max(p.max(axis=0) - p.min(axis=0)))
-            if self.min_edge <= _ROUNDOFF * extent:
+            h_min = float(np.min(h))
+            if self.min_edge <= _ROUNDOFF * h_min:
                 raise CoincidentNodesError(
-                    f"two nodes are {self.min_edge:.3g} apart (coincident within round-off, "
-                    f"cloud extent {extent:.3g}); merge them before tessellating")
-        if h is None:
-            h = float(np.sqrt(np.median(np.concatenate(elen))))
+                    f"two nodes are {self.min_edge:.3g} apart (coincident within round-off "
+                    f"of the node spacing {h_min:.3g}); merge them before tessellating")
         self.h = h
         node_h = np.broadcast_to(np.asarray(h, float), (n,))
         self._node_h = node_h
@@ -427,7 +436,7 @@ class Tessellation:
                                 delaunay="triangle")
         t0 = time.perf_counter()
         try:
-            tri.add_points(q)
+            tri.add_points(q - self.shift)  # the frame Qhull holds
         except QhullError as err:
             first = str(err).strip().splitlines()[0] if str(err).strip() else "Qhull error"
             raise ValueError(f"incremental Delaunay insertion failed: {first}") from None
@@ -435,7 +444,8 @@ class Tessellation:
         self.delaunay = None
         return Tessellation(np.vstack([self.points, q]), alpha=self.alpha, h=self._h_in,
                             is_wall=np.r_[self.is_wall, w], delta=self.delta,
-                            sliver=self.sliver, validate=False, _delaunay=tri, _insert_time=dt)
+                            sliver=self.sliver, validate=False, _delaunay=tri, _insert_time=dt,
+                            _shift=self.shift)
 
     # ------------------------------------------------------------------ EDT
     def _merge(self):
@@ -488,7 +498,7 @@ class Tessellation:
         if fl.size:
             cand = np.sort(nb[fl], axis=1)  # ascending; -1 first
             assigned = np.full(fl.size, -1)
-            fverts = self.points[self.simplices[fl]]
+            fverts = self._local[self.simplices[fl]]
             for k in range(cand.shape[1]):
                 t = cand[:, k]
                 use = (assigned < 0) & (t >= 0)
@@ -584,14 +594,14 @@ class Tessellation:
         otherwise (Triangle backend, 2-D) matplotlib's trapezoid-map search on
         :attr:`simplices`.
         """
-        x = as_points(x, "x", dims=(self.dim,))
+        x = as_points(x, "x", dims=(self.dim,)) - self.shift  # the frame Qhull holds
         if self.delaunay is not None:
             return self.delaunay.find_simplex(x)
         if self.dim != 2:
             raise ValueError("find_simplex: the Qhull object was handed over by add_points")
         if self._trifinder is None:
             from matplotlib.tri import Triangulation
-            tri = Triangulation(self.points[:, 0], self.points[:, 1], self.simplices)
+            tri = Triangulation(self._local[:, 0], self._local[:, 1], self.simplices)
             self._trifinder = tri.get_trifinder()
         return np.asarray(self._trifinder(x[:, 0], x[:, 1]), dtype=np.int64)
 
@@ -648,7 +658,7 @@ class Tessellation:
             m[f.ravel()] = True
             return m & self.is_wall
         up = np.asarray(up, float)
-        z = self.points @ up
+        z = self._local @ up
         # lowest fluid node of each free-surface facet
         zf = np.where(self.is_wall[f], np.inf, z[f]).min(axis=1)
         wet = self.is_wall[f] & (z[f] <= zf[:, None] + 1e-9 * np.mean(self.element_h))

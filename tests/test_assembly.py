@@ -148,3 +148,26 @@ def test_packed_integer_argsort_matches_argsort():
     key = rng.integers(0, 2 ** 62, 100)
     order, sk = _argsort_int(key, 2 ** 62)
     assert np.array_equal(sk, np.sort(key)) and np.array_equal(key[order], sk)
+
+
+@pytest.mark.parametrize("bad, shape", [
+    (lambda x: np.ones((len(x), 2)), r"\(\d+, 2\)"),
+    (lambda x: np.ones(len(x) - 1), r"\(\d+,\)"),
+    (lambda x: np.ones((1, len(x))), r"\(1, \d+\)"),
+])
+def test_load_of_wrong_shape_says_what_f_must_return(bad, shape):
+    A = Assembler(Tessellation(lattice([0, 0], [1, 1], 0.25)))
+    with pytest.raises(ValueError, match=r"one value per point, shape \(\d+,\).*returned shape "
+                       + shape):
+        A.load(bad)
+    with pytest.raises(ValueError, match="real"):
+        A.load(lambda x: x[:, 0] + 1j)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_constant_load_broadcasts(dim):
+    # f = 2 (a scalar) integrates N_i: the total is 2 * |Ω|, equal to the array form
+    A = Assembler(Tessellation(lattice(np.zeros(dim), np.ones(dim), 0.25)))
+    b = A.load(lambda x: 2.0)
+    assert b.sum() == pytest.approx(2.0, rel=1e-13)
+    assert np.allclose(b, A.load(lambda x: np.full(len(x), 2.0)), rtol=1e-15, atol=0)

@@ -327,3 +327,101 @@ def test_pair_components_match_scipy():
     perm = rng.permutation(m)
     n, lab = _pair_components(perm[:-1], perm[1:], m)
     assert n == 1 and np.all(lab == 0)
+
+
+# ------------------------------------------------- clouds far from the origin
+def _offset_cloud(dim, n=300, seed=1):
+    """Random interior points, random points on every face, the corners of the unit box."""
+    rng = np.random.default_rng(seed)
+    parts = [rng.uniform(0.02, 0.98, (n, dim)), lattice(np.zeros(dim), np.ones(dim), 1.0)]
+    for k in range(dim):
+        for v in (0.0, 1.0):
+            q = rng.uniform(0.02, 0.98, (int(n ** ((dim - 1) / dim)), dim))
+            q[:, k] = v
+            parts.append(q)
+    return np.concatenate(parts)
+
+
+@pytest.mark.parametrize("dim, backend", [(2, "qhull"), (2, "triangle"), (3, "qhull")])
+def test_offset_cloud_same_elements_and_poisson_error(dim, backend):
+    """A tank at real-world coordinates: the same cloud shifted by 0, 1e3, 1e6 gives
+    the same elements and the same Poisson error, to the round-off of the shifted
+    coordinates themselves (ulp(offset), relative C eps |offset| / h)."""
+    if backend == "triangle":
+        pytest.importorskip("triangle")
+    from mfem_py import Assembler, solve_dirichlet
+    p0 = _offset_cloud(dim)
+    onb = _boundary_mask(p0)
+
+    def u_ex(x):
+        return np.prod(np.sin(np.pi * x), axis=1)
+
+    def grad_ex(x):
+        s, c = np.sin(np.pi * x), np.cos(np.pi * x)
+        return np.stack([np.pi * c[:, k] * np.prod(np.delete(s, k, 1), 1) for k in range(dim)], 1)
+
+    ref = None
+    for off in (0.0, 1e3, 1e6):
+        p = p0 + off
+        t = Tessellation(p, delaunay=backend)
+        assert t.points is not p0 and np.array_equal(t.points, p)  # caller's coordinates
+        A = Assembler(t)
+        b = A.load(lambda x: dim * np.pi ** 2 * u_ex(x - off))
+        u, _ = solve_dirichlet(A.K(), b, onb, 0.0, rtol=1e-13)
+        err = A.error_norms(u, lambda x: u_ex(x - off), lambda x: grad_ex(x - off))
+        if ref is None:
+            ref, h = (_element_sets(t), err), t.h
+            assert t.volume == pytest.approx(1.0, rel=1e-13)
+            continue
+        assert _element_sets(t) == ref[0]
+        assert t.volume == pytest.approx(1.0, rel=1e-13)
+        bound = np.finfo(float).eps * off / h  # measured: 0.02-0.1 of it
+        assert abs(err[0] / ref[1][0] - 1) < bound
+        assert abs(err[1] / ref[1][1] - 1) < bound
+        # later uses of the Delaunay object shift their input the same way
+        x = p0[:50] * 0.9 + 0.05
+        s = t.find_simplex(x + off)
+        assert np.all(s >= 0)
+        bary_ok = _inside(t.points[t.simplices[s]] - off, x)
+        assert np.all(bary_ok)
+
+
+def _inside(verts, x, tol=1e-9):
+    from mfem_py import barycentric
+    lam, _ = barycentric(x, verts)
+    return np.all(lam >= -tol, axis=1)
+
+
+def test_offset_cloud_far_from_origin_not_coincident():
+    p = np.random.default_rng(1).random((300, 3))
+    n0 = Tessellation(p).n_elements
+    for off in (1e5, 1e6):  # was: 1744 elements at 1e5, CoincidentNodesError at 1e6
+        assert Tessellation(p + off).n_elements == n0
+
+
+@pytest.mark.parametrize("backend", ["qhull", "triangle"])
+def test_offset_add_points_and_probe(backend):
+    if backend == "triangle":
+        pytest.importorskip("triangle")
+    from mfem_py import evaluate
+    rng = np.random.default_rng(11)
+    off = np.array([3e5, -7e5])
+    p, q = rng.random((400, 2)), rng.random((5, 2)) * 0.8 + 0.1
+    full = Tessellation(p, delaunay="qhull")
+    inc = Tessellation(p + off, incremental=True, delaunay=backend).add_points(q + off)
+    ref = Tessellation(np.vstack([p, q]), delaunay="qhull")
+    assert _element_sets(inc) == _element_sets(ref)
+    # a linear field is reproduced at probes in the caller's coordinates
+    x = rng.uniform(0.1, 0.9, (40, 2))
+    u = inc.points @ np.array([2.0, -1.0])
+    got = evaluate(inc, u, x + off)
+    assert np.allclose(got, (x + off) @ np.array([2.0, -1.0]), rtol=0, atol=1e-6)
+    assert full.n_elements == len(full.simplices)
+
+
+def test_complex_coordinates_refused():
+    p = lattice([0, 0], [1, 1], 0.5).astype(complex)
+    with pytest.raises(ValueError, match="real"):
+        Tessellation(p)
+    with pytest.raises(ValueError, match="real"):
+        Tessellation(p.real).find_simplex(p[:2] + 1j)
