@@ -159,6 +159,67 @@ def _map(verts, Xref, W):
     return x, np.abs(detJ)[:, None] * W[None, :], invJ
 
 
+def _boundary_moments_2d(nodes):
+    """``∮ N_i n ds`` over the boundary of polygons ``nodes`` (ne, m, 2), ``(ne, m, 2)``.
+
+    Exact: on an edge the Laplace functions are the linear interpolation
+    between its two nodes, so each node gets half of the outward normal times
+    the length of each of its two edges.
+    """
+    from .shape import _ccw_polygons
+
+    _, _, order, P = _ccw_polygons(nodes)
+    e = np.roll(P, -1, axis=1) - P                      # edge k: P_k -> P_{k+1}
+    nrm = np.stack([e[..., 1], -e[..., 0]], axis=-1)     # outward (CCW) times length
+    b = np.empty_like(P)
+    np.put_along_axis(b, order[..., None], 0.5 * (nrm + np.roll(nrm, 1, axis=1)), axis=1)
+    return b
+
+
+#: Order-2 triangle rule (barycentric points, equal weights 1/3): exact for the
+#: traces of the Laplace functions on a polyhedron's faces, linear on a triangle
+#: and bilinear on a rectangle.
+_FACE_RULE = np.array([[2 / 3, 1 / 6, 1 / 6], [1 / 6, 2 / 3, 1 / 6], [1 / 6, 1 / 6, 2 / 3]])
+
+
+def _boundary_moments_3d(nodes, faces):
+    """``∮ N_i n dA`` over the surface of polyhedra ``nodes`` (ne, m, 3) with surface
+    triangles ``faces`` (ne, F, 3), ``(ne, m, 3)``: the traces (the faces' own
+    functions) at the points of :data:`_FACE_RULE` on every triangle."""
+    from .shape import laplace_shape_3d
+
+    ne, m, _ = nodes.shape
+    F = faces.shape[1]
+    P = np.take_along_axis(nodes[:, None, :, :], faces[..., None], axis=2)   # (ne, F, 3, 3)
+    an = 0.5 * np.cross(P[:, :, 1] - P[:, :, 0], P[:, :, 2] - P[:, :, 0])    # area normals
+    out = np.einsum("efd,efd->ef", an, P[:, :, 0] - nodes.mean(axis=1)[:, None, :])
+    an *= np.where(out < 0, -1.0, 1.0)[..., None]
+    xb = np.einsum("qk,efkd->efqd", _FACE_RULE, P).reshape(-1, 3)
+    Nb, _ = laplace_shape_3d(xb, nodes, faces, owner=np.repeat(np.arange(ne), 3 * F))
+    return np.einsum("efqi,efd->eid", Nb.reshape(ne, F, 3, m), an) / 3.0
+
+
+def _gradient_correction(dN, w, owner, b):
+    """Gradients ``dN`` (npts, m, d) at quadrature points (weights ``w``, element
+    ``owner``) plus, per element, the constant that makes their quadrature sum equal
+    the boundary moments ``b`` (ne, m, d): ``Σ_q w_q ∇N_i(x_q) = ∮ N_i n``.
+
+    Linear completeness holds pointwise, but on a polygon / polyhedron that is
+    not cospherical the Laplace functions are rational and the quadrature of
+    ``∇N_i`` is not exact, so the Galerkin patch test failed (2-D, 0.25 h
+    jitter: ``|K u|`` 1.7e-4 at interior nodes for a linear ``u``). With the
+    correction (Talischi et al., *Gradient correction for polygonal and
+    polyhedral finite elements*, IJNME 102, 2015) the assembled operators
+    reproduce linear fields exactly; on boxes, where the quadrature is exact,
+    the correction is round-off.
+    """
+    ne = b.shape[0]
+    S = sp.csr_matrix((w, (owner, np.arange(len(w)))), shape=(ne, len(w)))
+    vol = np.asarray(S.sum(axis=1)).ravel()
+    s = (S @ dN.reshape(len(w), -1)).reshape(b.shape)
+    return dN + ((b - s) / vol[:, None, None])[owner]
+
+
 @dataclass
 class Assembler:
     """Build MFEM operators on one :class:`~mfem_py.tessellation.Tessellation`.
@@ -217,8 +278,11 @@ class Assembler:
         out += self._cache[key]
         key = ("polytope", poly_order)
         if key not in self._cache:
-            self._cache[key] = [self._polytope_basis(ks[size == m], int(m), poly_order)
-                                for m in np.unique(size[size > d + 1])]
+            cell_elem, cell_verts = t.polytope_cells
+            csize = t.element_size[cell_elem]
+            self._cache[key] = [self._polytope_basis(cell_elem[csize == m], cell_verts[csize == m],
+                                                     int(m), poly_order)
+                                for m in np.unique(csize)]
         out += self._cache[key]
         if not out:
             raise ValueError("the tessellation has no kept element to assemble on")
@@ -238,13 +302,13 @@ class Assembler:
         return PrecomputedBasis(phi, dphi, dx, np.transpose(x, (2, 0, 1)),
                                 self.tess.simplices[simp].T, len(self.tess.points))
 
-    def _polytope_basis(self, subs, m, order):
+    def _polytope_basis(self, elem, verts, m, order):
+        """Basis of the ``m``-node polytopes on their integration cells (``elem``, ``verts``:
+        see :attr:`Tessellation.polytope_cells`)."""
         from .shape import laplace_shape_2d, laplace_shape_3d
 
         t = self.tess
         d = t.dim
-        elem = t.simplex_element[subs]
-        verts = t.points[t.simplices[subs]]
         Xref, W = _rule(d, order)
         x, dx, _ = _map(verts, Xref, W)
         ns, nq = dx.shape
@@ -266,6 +330,8 @@ class Assembler:
                 raise RuntimeError(f"polyhedra with {m} nodes must have {F} hull triangles")
             faces = facets[start[pos][:, None] + np.arange(F)]  # (ne, F, 3)
             Nv, dN = laplace_shape_3d(xe, nodes, faces, owner=owner)
+        b = _boundary_moments_2d(nodes) if d == 2 else _boundary_moments_3d(nodes, faces)
+        dN = _gradient_correction(dN, dx.ravel(), owner, b)
         phi = np.transpose(Nv.reshape(ns, nq, m), (2, 0, 1))
         dphi = np.transpose(dN.reshape(ns, nq, m, d), (2, 3, 0, 1))
         return PrecomputedBasis(phi, dphi, dx, np.transpose(x, (2, 0, 1)), enodes.T,

@@ -34,7 +34,7 @@ class PoissonResult:
 
 
 def solve_poisson(points, f, dirichlet_nodes, dirichlet_values=0.0, alpha=None, h=None,
-                  orders=None, method=None, rtol=1e-10, x0=None):
+                  orders=None, method=None, rtol=1e-10, x0=None, delta=None):
     """Solve ``-Δu = f`` with MFEM on a node cloud, ``u`` prescribed on some nodes.
 
     Parameters
@@ -60,6 +60,8 @@ def solve_poisson(points, f, dirichlet_nodes, dirichlet_values=0.0, alpha=None, 
         CG tolerance.
     x0 : ndarray, optional
         Initial guess.
+    delta : float, optional
+        EDT merge tolerance (default :data:`mfem_py.tessellation.DELTA`).
 
     Returns
     -------
@@ -77,7 +79,7 @@ def solve_poisson(points, f, dirichlet_nodes, dirichlet_values=0.0, alpha=None, 
     >>> round(float(res.u.max()), 2)  # Q1 on the lattice overshoots u(1/2, 1/2) = 1
     1.01
     """
-    tess = Tessellation(points, alpha=alpha, h=h)
+    tess = Tessellation(points, alpha=alpha, h=h, **({} if delta is None else {"delta": delta}))
     D = check_indices(dirichlet_nodes, len(tess.points), "dirichlet_nodes")
     if method is None:
         method = "rs" if tess.dim == 2 else "sa"

@@ -189,9 +189,17 @@ def _nudged_gradient(block, x, g, *args):
     ``2 grad N(x + t (g - x)) - grad N(x + 2t (g - x))`` with ``t = NUDGE``:
     the one-sided limit along that ray up to O(t^2).
     """
-    d1 = block(x + NUDGE * (g - x), *args)[1]
-    d2 = block(x + 2.0 * NUDGE * (g - x), *args)[1]
+    d1 = block(x + NUDGE * (g - x), *args, nudged=True)[1]
+    d2 = block(x + 2.0 * NUDGE * (g - x), *args, nudged=True)[1]
     return 2.0 * d1 - d2
+
+
+def _no_second_nudge(nudged, what):
+    """A point that is still special after the nudge towards the centroid lies on a
+    line of the element's surface through the centroid: the element is not convex."""
+    if nudged:
+        raise ValueError(f"{what}: a point stays at a node / on an edge after the step "
+                         "towards the node centroid; the element is not convex")
 
 
 # --------------------------------------------------------------------------
@@ -303,7 +311,7 @@ def _unsort(order, Ns, dNs):
     return N, dN
 
 
-def _laplace2d_block(x, nodes):
+def _laplace2d_block(x, nodes, nudged=False):
     g, size, order, P = _ccw_polygons(nodes)
     Ns, dNs, at_node = _weights_2d(x, P, size)
     N, dN = _unsort(order, Ns, dNs)
@@ -314,6 +322,7 @@ def _laplace2d_block(x, nodes):
         vnode = np.argmin(((nodes[idx] - x[idx, None, :]) ** 2).sum(-1), axis=1)
         N[idx] = 0.0
         N[idx, vnode] = 1.0
+        _no_second_nudge(nudged, "laplace_shape_2d")
         dN[idx] = _nudged_gradient(_laplace2d_block, x[idx], g[idx], nodes[idx])
     return N, dN
 
@@ -422,7 +431,23 @@ def _face_circles(Pa, Pb, Pc, size):
     return Nh, O, _dot(O - Pa, O - Pa), degenerate
 
 
-def _laplace3d_block(x, nodes, faces):
+#: relative tolerance (to the element size) for two faces to share one circle.
+CIRCLE_TOL = 1e-10
+
+
+def _same_circle(NL, NR, OL, OR, R2L, R2R, size):
+    """Adjacent faces on one circle: coplanar (normals within 1e-12) and with the same
+    circumcentre and radius (within ``CIRCLE_TOL * size``). Only then do their
+    tetrahedra with ``x`` share a circumcentre and the Voronoi edge between them
+    vanish; coplanar faces on different circles (a planar quadrilateral that is
+    not cocircular, e.g. on a flat boundary of a merged group) keep theirs."""
+    tol = CIRCLE_TOL * size
+    d = OL - OR
+    return ((_dot(NL, NR) > 1.0 - 1e-12) & (_dot(d, d) <= tol[..., None] ** 2)
+            & (np.abs(np.sqrt(R2L) - np.sqrt(R2R)) <= tol[..., None]))
+
+
+def _laplace3d_block(x, nodes, faces, nudged=False):
     n, m, _ = nodes.shape
     F = faces.shape[-2]
     rows = np.arange(n)
@@ -481,7 +506,8 @@ def _laplace3d_block(x, nodes, faces):
         return arr[np.arange(arr.shape[0])[:, None], idx]
     NL, NR = gat(Nh, eL), gat(Nh, eR)
     # adjacent coplanar faces: zero-length Voronoi edge, no term
-    flat_edge = (_dot(NL, NR) > 1.0 - 1e-12) | gat(degenerate, eL) | gat(degenerate, eR)
+    flat_edge = (_same_circle(NL, NR, gat(O, eL), gat(O, eR), gat(R2, eL), gat(R2, eR), size)
+                 | gat(degenerate, eL) | gat(degenerate, eR))
     if shared:
         live = ~np.all(flat_edge, axis=0)
         ep, eq, eL, eR = ep[live], eq[live], eL[live], eR[live]
@@ -567,9 +593,14 @@ def _laplace3d_block(x, nodes, faces):
         hL, hR = gat(hq[sel], eLs), gat(hq[sel], eRs)
         Lbig = hL >= hR
         h_large = np.where(Lbig, hL, hR)
-        qq = np.where(Lbig, rR, rL) / h_large
+        # both faces at zero distance (x on two coplanar faces of different circles):
+        # q multiplies n_L x n_R = 0, so any finite value will do
+        on_both = h_large <= 0.0
+        h_large = np.where(on_both, 1.0, h_large)
+        qq = np.where(on_both, 0.0, np.where(Lbig, rR, rL) / h_large)
         gq = (np.where(Lbig[..., None], grR, grL)
               + qq[..., None] * np.where(Lbig[..., None], NLs, NRs)) / h_large[..., None]
+        gq = np.where(on_both[..., None], 0.0, gq)
         hm = hmin[sel][:, None]
         ghm = -Nmin[sel][:, None, :]
         a2, a3, a4 = rR * tR, rL * tL, qq * tL * tR
@@ -629,6 +660,7 @@ def _laplace3d_block(x, nodes, faces):
         Nsp[k, qn] += ds[k, pp] / Ls
         Nsp /= Nsp.sum(axis=1, keepdims=True)
         N[sidx] = Nsp
+        _no_second_nudge(nudged, "laplace_shape_3d")
         dN[sidx] = _nudged_gradient(_laplace3d_block, x[sidx], g[sidx], nodes[sidx],
                                     faces if faces.ndim == 2 else faces[sidx])
     return N, dN
@@ -817,7 +849,8 @@ def _geometry3d(nodes, faces):
     bad = np.any(degenerate, axis=1)
     er = np.arange(ne)[:, None, None]
     # planes: connected components of faces across flat (coplanar) edges
-    flat = _dot(Nh[:, :, None, :], Nh[er, adj]) > 1.0 - 1e-12          # (ne, F, 3)
+    flat = _same_circle(Nh[:, :, None, :], Nh[er, adj], O[:, :, None, :], O[er, adj],
+                        R2[:, :, None], R2[er, adj], size[:, None])          # (ne, F, 3)
     label = np.broadcast_to(np.arange(F), (ne, F)).copy()
     while True:
         nb = np.where(flat, label[er, adj], F).min(axis=2)

@@ -61,6 +61,24 @@ DELAUNAY_BACKENDS = ("auto", "qhull", "triangle")
 
 #: Relative measure below which a simplex counts as flat (zero measure).
 FLAT_TOL = 1e-10
+#: Relative measure (volume / longest edge**dim) below which a simplex is a sliver
+#: (3-D) or a needle (2-D): its circumsphere is ill-conditioned, so it never
+#: defines a group's sphere; it joins a group whose sphere fits its nodes.
+SLIVER_Q = 1e-2
+#: Largest reflex fold of a merged group's surface, relative to the distance from
+#: its node centroid to the facet's plane (see :func:`_bad_group_surfaces`).
+REFLEX = 0.02
+#: Default EDT merge tolerance (times h): a group's nodes lie within ``DELTA * h``
+#: of its sphere. Chosen from ``verification/edt_tolerance.py``: near-lattices
+#: whose jitter is below about DELTA / 10 merge into whole cells (3-D Poisson,
+#: n = 12: L2 error within 1.001x of the exact lattice's up to 1e-3 h jitter), and
+#: at every jitter up to 0.25 h the error is below the previous rule's (whose
+#: tolerance was 1e-9). 3e-2 did better at 1e-2 h jitter, but its merged
+#: quadrilaterals, far from cocircular, broke the Galerkin patch test by 1.7e-4
+#: (rational Laplace functions, inexact quadrature) on a 2-D cloud jittered by
+#: 0.25 h where 1e-2 merged none; 0.1 admits folds that break the Laplace
+#: evaluation.
+DELTA = 1e-2
 #: Node distance, relative to the node spacing ``h``, below which two nodes coincide.
 _ROUNDOFF = 1e-12
 
@@ -189,6 +207,190 @@ def _csr_groups(labels, n_groups):
     return ptr, order
 
 
+def _adjacent_pairs(nb):
+    """Each pair of adjacent simplices once: ``(s, ks, t, kt)`` with ``s < t``, ``ks`` /
+    ``kt`` the local index of the vertex of ``s`` / ``t`` opposite their shared facet."""
+    S, d1 = nb.shape
+    s = np.repeat(np.arange(S), d1)
+    ks = np.tile(np.arange(d1), S)
+    t = nb.ravel()
+    m = t > s
+    s, ks, t = s[m], ks[m], t[m]
+    kt = np.argmax(nb[t] == s[:, None], axis=1)
+    return s, ks, t, kt
+
+
+def _sphere_residual(x, c, r):
+    """Distance ``| |x - c| - r |`` of points ``x`` (..., d) from spheres ``(c, r)``."""
+    return np.abs(np.sqrt(np.einsum("...d,...d->...", x - c, x - c)) - r)
+
+
+def _core_groups(pl, simp, nb, robust, c, r, tol):
+    """Groups of robust (non-sliver) simplices: neighbours each of whose opposite
+    vertex lies within the tolerance of the other's circumsphere, connected.
+
+    Returns ``label`` (``-1`` for the other simplices) and the groups' spheres
+    (mean centre and radius of their members). A group with a node farther
+    than the tolerance from that sphere (a chain: each pair fits, the ends do
+    not) is split into its simplices and logged.
+    """
+    S = len(simp)
+    s, ks, t, kt = _adjacent_pairs(nb)
+    m = robust[s] & robust[t]
+    s, ks, t, kt = s[m], ks[m], t[m], kt[m]
+    ptol = np.minimum(tol[s], tol[t])
+    fit = ((_sphere_residual(pl[simp[t, kt]], c[s], r[s]) <= ptol)
+           & (_sphere_residual(pl[simp[s, ks]], c[t], r[t]) <= ptol))
+    s, t = s[fit], t[fit]
+    label = np.full(S, -1)
+    rob = np.flatnonzero(robust)
+    if s.size:
+        members, loc = np.unique(np.r_[s, t], return_inverse=True)
+        n_sub, sub = _pair_components(loc[:len(s)], loc[len(s):], len(members))
+        cnt = np.bincount(sub, minlength=n_sub)
+        gc = np.stack([np.bincount(sub, weights=c[members, k], minlength=n_sub)
+                       for k in range(c.shape[1])], axis=1) / cnt[:, None]
+        gr = np.bincount(sub, weights=r[members], minlength=n_sub) / cnt
+        dev = (_sphere_residual(pl[simp[members]], gc[sub][:, None, :], gr[sub][:, None])
+               .max(axis=1) > tol[members])
+        broken = np.bincount(sub, weights=dev, minlength=n_sub) > 0
+        if broken.any():
+            logger.warning("EDT: %d chained group(s) (%d simplices) exceed the merge "
+                           "tolerance; left unmerged", int(broken.sum()),
+                           int(broken[sub].sum()))
+            keep = ~broken[sub]
+            uniq, sub = np.unique(sub[keep], return_inverse=True)
+            members, n_sub = members[keep], len(uniq)
+        label[members] = sub
+    else:
+        n_sub = 0
+    single = rob[label[rob] < 0]
+    label[single] = n_sub + np.arange(single.size)
+    n = n_sub + single.size
+    cnt = np.bincount(label[rob], minlength=n)
+    gc = np.stack([np.bincount(label[rob], weights=c[rob, k], minlength=n)
+                   for k in range(c.shape[1])], axis=1) / np.maximum(cnt, 1)[:, None]
+    gr = np.bincount(label[rob], weights=r[rob], minlength=n) / np.maximum(cnt, 1)
+    return label, gc, gr
+
+
+def _attach(pl, simp, nb, label, gc, gr, tol, free, target, sweeps=4):
+    """Let the ``free`` simplices join a neighbouring ``target`` group whose sphere passes
+    within the tolerance of all their nodes: the best-fitting one.
+
+    Parameters
+    ----------
+    label : (S,) group of each simplex (``-1``: none yet); ``gc``, ``gr`` the groups'
+        spheres; ``free`` (S,) bool the simplices that may move; ``target`` (G,) bool
+        the groups they may join.
+
+    A simplex that fits several neighbouring groups whose spheres agree (centres
+    and radii within the tolerance: two halves of one near-cospherical cell)
+    links them; the links are returned as group pairs ``(E, 2)``. Repeated
+    while simplices join (a flat simplex next to a sliver that joined a group).
+    """
+    label, free = label.copy(), free.copy()
+    edges = []
+    for _ in range(sweeps if target.any() else 0):
+        f = np.flatnonzero(free)
+        if not f.size:
+            break
+        cand = nb[f]
+        cl = np.where(cand >= 0, label[np.maximum(cand, 0)], -1)
+        fi, kk = np.nonzero((cl >= 0) & target[np.maximum(cl, 0)])
+        if not fi.size:
+            break
+        g = cl[fi, kk]
+        res = _sphere_residual(pl[simp[f[fi]]], gc[g][:, None, :], gr[g][:, None]).max(axis=1)
+        ok = res <= tol[f[fi]]
+        fi, g, res = fi[ok], g[ok], res[ok]
+        if not fi.size:
+            break
+        order = np.lexsort((g, res, fi))          # per simplex: best fit, then lowest group
+        fi, g, res = fi[order], g[order], res[order]
+        first = np.r_[True, fi[1:] != fi[:-1]]
+        best = np.repeat(g[first], np.diff(np.r_[np.flatnonzero(first), len(fi)]))
+        other = ~first & (g != best)
+        if other.any():
+            a, b, tt = best[other], g[other], tol[f[fi[other]]]
+            agree = ((np.linalg.norm(gc[a] - gc[b], axis=1) <= tt) & (np.abs(gr[a] - gr[b]) <= tt))
+            edges.append(np.c_[a[agree], b[agree]])
+        label[f[fi[first]]] = g[first]
+        free[f[fi[first]]] = False
+    return label, (np.concatenate(edges) if edges else np.zeros((0, 2), np.int64))
+
+
+def _bad_group_surfaces(pl, simp, nb, label, flat, tol):
+    """Merged groups that are no valid MFEM element.
+
+    The Laplace functions and the quadrature need the boundary of a group to be
+    a closed polygon (2-D: ``m`` edges, each node on two) or a closed genus-0
+    triangulated surface through all its ``m`` nodes (3-D: ``2m - 4`` triangles,
+    each edge on two), and the group convex up to the tolerance: at each ridge
+    (a polygon vertex, a surface edge) the far node of either boundary facet
+    lies at most ``tol``, and at most ``REFLEX`` times the facet plane's distance
+    from the node centroid, outside the other's line / plane (outward: away
+    from the node centroid). A group of a near-cube without its central
+    tetrahedron, or with a sliver hung on by one facet, is not, and its Laplace
+    functions were measured to reach -15. Inside a reflex fold the extended
+    plane of a face crosses the element, where its Voronoi vertex goes to
+    infinity: a quadrature point there made K change by 6 % under a 1e-10
+    relative perturbation of the nodes.
+    """
+    S, d1 = simp.shape
+    d = d1 - 1
+    size = np.bincount(label)
+    merged = size[label] > 1
+    if not merged.any():
+        return np.zeros(0, np.int64)
+    nb_lab = np.where(nb >= 0, label[np.maximum(nb, 0)], -1)
+    s, k = np.nonzero((nb_lab != label[:, None]) & merged[:, None])
+    local = np.array([[j for j in range(d1) if j != i] for i in range(d1)])
+    fac = simp[s[:, None], local[k]]
+    g = label[s]
+    n = len(pl)
+    nodes = _sorted_unique((label[merged][:, None] * n + simp[merged]).ravel())
+    ng = nodes // n
+    m = np.bincount(ng, minlength=len(size))
+    on = _sorted_unique((g[:, None] * n + fac).ravel())
+    ok = (np.bincount(g, minlength=len(size)) == (m if d == 2 else 2 * m - 4))
+    ok &= np.bincount(on // n, minlength=len(size)) == m
+    # ridges: facet minus one node; each must be shared by exactly two facets
+    F = len(fac)
+    rid = np.concatenate([np.sort(np.delete(fac, j, axis=1), axis=1) for j in range(d)])
+    far = fac.T.ravel()                                        # the node left out
+    own = np.tile(np.arange(F), d)
+    order = np.lexsort(tuple(rid.T[::-1]) + (g[own],))
+    key = np.c_[g[own], rid][order]
+    first = np.r_[True, np.any(key[1:] != key[:-1], axis=1)]
+    run = np.diff(np.r_[np.flatnonzero(first), len(key)])
+    ok[key[first][run != 2, 0]] = False
+    # convex up to tol, normals pointing away from the node centroid
+    cen = np.stack([np.bincount(ng, weights=pl[nodes % n, j], minlength=len(size))
+                    for j in range(d)], axis=1) / np.maximum(m, 1)[:, None]
+    a = pl[fac[:, 0]]
+    if d == 2:
+        t = pl[fac[:, 1]] - a
+        nrm = np.c_[t[:, 1], -t[:, 0]]
+    else:
+        nrm = np.cross(pl[fac[:, 1]] - a, pl[fac[:, 2]] - a)
+    nrm = nrm / np.maximum(np.linalg.norm(nrm, axis=1), 1e-300)[:, None]
+    nrm *= np.where(np.einsum("nd,nd->n", nrm, a - cen[g]) < 0, -1.0, 1.0)[:, None]
+    pair = np.flatnonzero(first[:-1] & ~first[1:])             # runs of two
+    i1, i2 = own[order[pair]], own[order[pair + 1]]
+    f1, f2 = far[order[pair]], far[order[pair + 1]]
+    out1 = np.einsum("nd,nd->n", nrm[i1], pl[f2] - a[i1])
+    out2 = np.einsum("nd,nd->n", nrm[i2], pl[f1] - a[i2])
+    # a reflex fold must also stay well inside the quadrature points nearest the
+    # face (the 4th-order tetrahedron rule's are at 0.07 of a cone's height)
+    depth = np.einsum("nd,nd->n", nrm, a - cen[g])             # centroid to facet plane
+    lim1 = np.minimum(tol[s[i1]], REFLEX * depth[i1])
+    lim2 = np.minimum(tol[s[i2]], REFLEX * depth[i2])
+    ok[g[i1][(out1 > lim1) | (out2 > lim2)]] = False
+    groups = _sorted_unique(label[merged])
+    return groups[~ok[groups]]
+
+
 def is_floor(wall_normal, up):
     """Mask of nodes whose wall normal lies within 60° of ``up`` (floors; zero normals: no)."""
     return np.asarray(wall_normal) @ np.asarray(up, float) > 0.5
@@ -212,8 +414,19 @@ class Tessellation:
         Wall nodes. Elements made only of wall nodes are rejected and wall
         nodes are never free-surface nodes.
     delta : float
-        Relative circumsphere tolerance of the EDT merge (times ``h``).
-        Keep it tiny: each merge changes the shape functions by O(1).
+        EDT merge tolerance (times ``h``): a merged group's nodes all lie within
+        ``delta * h`` of its sphere (default :data:`DELTA`). See ``merge``.
+    merge : {"nodes", "centres"}
+        EDT grouping rule. ``"nodes"`` (default): robust simplices whose
+        opposite vertices lie within the tolerance of each other's circumspheres
+        form groups; slivers and flat simplices (whose circumspheres are
+        ill-conditioned) join a neighbouring group whose sphere passes within
+        the tolerance of all their nodes, and link two groups whose spheres
+        agree; groups that are not convex (within the tolerance) or have no
+        closed surface are split back into simplices (:attr:`n_split_groups`).
+        ``"centres"``: the previous rule (centres and radii within the
+        tolerance; flat simplices never link two groups), kept for comparison
+        (``verification/edt_tolerance.py``); it needs a tiny ``delta``.
     sliver : float or None
         Boundary elements with measure below ``sliver * h_e**dim`` are
         rejected (only when ``alpha`` is given). ``None`` disables it.
@@ -248,8 +461,8 @@ class Tessellation:
     (:attr:`element_simplex_ptr`, :attr:`element_simplex_index`).
     """
 
-    def __init__(self, points, alpha=None, h=None, is_wall=None, delta=1e-9,
-                 sliver=0.01, qhull_options=None, incremental=False, validate=True,
+    def __init__(self, points, alpha=None, h=None, is_wall=None, delta=DELTA,
+                 sliver=0.01, qhull_options=None, incremental=False, validate=True, merge="nodes",
                  delaunay="auto", _delaunay=None, _insert_time=0.0, _shift=None):
         p = as_points(points)
         n, d = p.shape
@@ -287,6 +500,9 @@ class Tessellation:
         self.is_wall = is_wall
         self.alpha = alpha
         self.delta = delta
+        if merge not in ("nodes", "centres"):
+            raise ValueError(f"merge must be 'nodes' or 'centres', got {merge!r}")
+        self.merge = merge
         self.sliver = sliver
         self._h_in = h
 
@@ -363,6 +579,7 @@ class Tessellation:
                 if h is None:
                     elen.append(e)
         lmax = np.sqrt(lmax)
+        self._lmax = lmax
         #: Shortest Delaunay edge: the closest pair of nodes is always joined by
         #: a Delaunay edge, so this is the smallest node distance.
         self.min_edge = float(np.sqrt(lmin.min()))
@@ -449,7 +666,30 @@ class Tessellation:
 
     # ------------------------------------------------------------------ EDT
     def _merge(self):
-        """Label each simplex with its EDT element (group) index."""
+        """Label each simplex with its EDT element (group) index, compact ``0..E-1``.
+
+        Also sets :attr:`n_flat_unassigned`, :attr:`n_split_groups` and the mask
+        ``_core`` of the simplices whose circumspheres define their element's.
+        """
+        self.n_split_groups = 0
+        if self.merge == "centres":
+            label = self._merge_centres()
+            self._core = ~self.flat
+        else:
+            label = self._merge_nodes()
+        # compact relabelling 0..E-1 (O(N); np.unique's hash path was 17 s at 2e6)
+        used = np.zeros(int(label.max()) + 1, bool)
+        used[label] = True
+        return (np.cumsum(used) - 1)[label].astype(np.int64)
+
+    def _merge_centres(self):
+        """The rule before the node-to-sphere one (kept for comparison, ``merge="centres"``).
+
+        Non-flat neighbours whose circumcentres and radii agree within the
+        tolerance are merged; each flat simplex joins the lowest-index non-flat
+        neighbour whose sphere passes through its nodes and never links two
+        groups.
+        """
         S = len(self.simplices)
         nb = self.neighbors
         flat = self.flat
@@ -520,10 +760,84 @@ class Tessellation:
                 logger.info("EDT: %d flat simplices have no cospherical non-flat neighbour; "
                                "kept as zero-measure elements (never in the alpha-shape)",
                                self.n_flat_unassigned)
-        # compact relabelling 0..E-1 (O(N); np.unique's hash path was 17 s at 2e6)
-        used = np.zeros(int(label.max()) + 1, bool)
-        used[label] = True
-        return (np.cumsum(used) - 1)[label].astype(np.int64)
+        return label
+
+    def _merge_nodes(self):
+        """Node-to-sphere grouping (the default ``merge="nodes"``; see :func:`_core_groups`
+        and :func:`_attach` for the two stages)."""
+        S, d1 = self.simplices.shape
+        flat, c, r, tol = self.flat, self._centre, self._radius, self._tol
+        robust = ~flat & (self.simplex_volume > SLIVER_Q * self._lmax ** self.dim)
+        pl, simp = self._local, self.simplices
+        nb = self.neighbors
+        label, gc, gr = _core_groups(pl, simp, nb, robust, c, r, tol)
+        # 1. robust simplices left alone join a neighbouring group of several whose
+        # (averaged, better conditioned) sphere fits their nodes
+        size = np.bincount(label[robust], minlength=len(gr))
+        alone = robust.copy()
+        alone[robust] = size[label[robust]] == 1
+        before = label.copy()
+        label, edges = _attach(pl, simp, nb, label, gc, gr, tol, alone, size > 1)
+        # the simplices whose spheres define their group's (those that joined one
+        # were only checked against it)
+        core = robust & (label == before)
+        # 2. slivers and flat simplices join any group whose sphere fits their nodes
+        label, more = _attach(pl, simp, nb, label, gc, gr, tol, label < 0,
+                              np.ones(len(gr), bool))
+        edges = np.r_[edges, more]
+        # 3. left-over slivers become groups of their own, which left-over flat
+        # simplices may then join
+        rest = np.flatnonzero((label < 0) & ~flat)
+        if rest.size:
+            label[rest] = len(gr) + np.arange(rest.size)
+            gc, gr = np.r_[gc, c[rest]], np.r_[gr, r[rest]]
+            core[rest] = True
+            label, more = _attach(pl, simp, nb, label, gc, gr, tol, label < 0,
+                                  np.ones(len(gr), bool))
+            edges = np.r_[edges, more]
+        n_groups = len(gr)
+        if len(edges):  # sub-groups linked through a simplex on both their spheres
+            _, glab = _pair_components(edges[:, 0], edges[:, 1], n_groups)
+            assigned = label >= 0
+            label[assigned] = glab[label[assigned]]
+            n_groups = int(glab.max()) + 1
+        self._core = core
+        label = self._split_bad_groups(label)
+        return self._leftover_flats(label)
+
+    def _leftover_flats(self, label):
+        """Flat simplices in no group (``label < 0``) become zero-measure elements of
+        their own; the alpha-shape keeps one when all its neighbours are kept, so
+        that it punches no hole (:meth:`_alpha_shape`). (A cocircular face square
+        between tetrahedra of different spheres: joining one of them, as the
+        previous rule did, left a zero-thickness fin that folds the element's
+        surface over itself.)"""
+        left = np.flatnonzero(label < 0)
+        self.n_flat_unassigned = int(left.size)
+        if left.size:
+            logger.info("EDT: %d flat simplices have no cospherical neighbour; kept as "
+                        "zero-measure elements", left.size)
+            label[left] = label.max() + 1 + np.arange(left.size)
+        return label
+
+    def _split_bad_groups(self, label):
+        """Split every group that is not a valid element (:func:`_bad_group_surfaces`)
+        into its simplices (a safety net, logged); its flat simplices are left to
+        :meth:`_leftover_flats`."""
+        bad = _bad_group_surfaces(self._local, self.simplices, self.neighbors, label,
+                                  self.flat, self._tol)
+        if not bad.size:
+            return label
+        self.n_split_groups = int(bad.size)
+        members = np.flatnonzero(np.isin(label, bad))
+        logger.warning("EDT: %d merged group(s) (%d simplices) not convex or without a "
+                       "closed surface; split into their simplices", bad.size, members.size)
+        label = label.copy()
+        self._core[members] = ~self.flat[members]
+        solid, fl = members[~self.flat[members]], members[self.flat[members]]
+        label[solid] = label.max() + 1 + np.arange(solid.size)
+        label[fl] = -1                                   # see _leftover_flats
+        return label
 
     def _build_elements(self):
         S, d1 = self.simplices.shape
@@ -540,10 +854,30 @@ class Tessellation:
         ptr, order = _csr_groups(lab[nonflat], E)
         self.element_simplex_ptr = ptr
         self.element_simplex_index = nonflat[order]
-        self.element_measure = np.bincount(lab[nonflat], weights=self.simplex_volume[nonflat],
-                                           minlength=E)
-        rsum = np.bincount(lab[nonflat], weights=self._radius[nonflat], minlength=E)
-        cnt = np.diff(ptr)
+        # all members, flat ones too: "flat" is relative (1e-10), and at round-off
+        # jitter their volumes are what makes the measures sum to the hull's; 3-D
+        # polyhedra: the volume of their integration cells (polytope_cells)
+        self.element_measure = np.bincount(lab, weights=self.simplex_volume, minlength=E)
+        self._coned = np.zeros(E, bool)
+        if self.dim == 3:
+            poly = self.element_size > d1
+            if poly.any():
+                owner, verts = self._cone_cells(poly, local=True)
+                cones = np.bincount(owner, weights=simplex_measure(verts), minlength=E)
+                sub = self.element_measure
+                sliver = np.zeros(E, bool)
+                thin = nonflat[self.simplex_volume[nonflat]
+                               < SLIVER_Q * self._lmax[nonflat] ** self.dim]
+                sliver[lab[thin]] = True
+                # Qhull's sub-simplices overlap: their volumes exceed the cones' (a
+                # flat fin, whose cones count twice, makes it the other way round)
+                self._coned = poly & (sliver | (sub > (1 + 1e-9) * cones))
+                self.element_measure = np.where(self._coned, cones, sub)
+        # the element's sphere: the mean over the members that define it (the
+        # slivers' circumspheres are arbitrary)
+        core = np.flatnonzero(self._core)
+        rsum = np.bincount(lab[core], weights=self._radius[core], minlength=E)
+        cnt = np.bincount(lab[core], minlength=E)
         with np.errstate(invalid="ignore", divide="ignore"):
             self.element_circumradius = np.where(cnt > 0, rsum / np.maximum(cnt, 1), np.inf)
         self.element_h = np.add.reduceat(self._node_h[self.element_node_index],
@@ -575,7 +909,21 @@ class Tessellation:
             if sliv.any():
                 logger.info("alpha-shape: rejected %d boundary sliver(s)", int(sliv.sum()))
                 kept &= ~sliv
-        self.kept = kept
+        self.kept = self._keep_enclosed_flats(kept)
+
+    def _keep_enclosed_flats(self, kept):
+        """Also keep the zero-measure elements (flat simplices in no group) whose
+        neighbours are all kept: they have no quadrature, and dropping them would
+        make their facets boundary facets inside the fluid."""
+        if not self.n_flat_unassigned:
+            return kept
+        lab = self.simplex_element
+        alone = np.flatnonzero(self.flat & ~np.isfinite(self.element_circumradius[lab]))
+        nb = self.neighbors[alone]
+        enclosed = np.all((nb >= 0) & kept[lab[np.maximum(nb, 0)]], axis=1)
+        kept = kept.copy()
+        kept[lab[alone[enclosed]]] = True
+        return kept
 
     def _boundary_sk(self, kept):
         lab = self.simplex_element
@@ -749,6 +1097,51 @@ class Tessellation:
             order = np.argsort(np.arctan2(rel[..., 1], rel[..., 0]), axis=1)
             out.extend(np.take_along_axis(nodes, order, axis=1))
         return out
+
+    @cached_property
+    def polytope_cells(self):
+        """Integration cells of the kept polygons / polyhedra (elements of more than
+        ``dim + 1`` nodes): ``(element (nc,), vertices (nc, dim + 1, dim))``, sorted by element.
+
+        The element's non-flat Delaunay sub-simplices, except for a 3-D
+        polyhedron that contains a sliver (relative measure below
+        :data:`SLIVER_Q`) or whose sub-simplices overlap: there the cones from
+        its node centroid over its surface triangles. The faces of a merged
+        near-cospherical polyhedron are not quite planar, and within that
+        distance of a face its Laplace functions change by O(1) (from the
+        face's own 2-D functions to those of its two triangles); a sliver lies
+        entirely in that layer, so quadrature points in it see gradients of
+        order 1/thickness (3-D Poisson at 1e-7 h jitter, n = 12: L2 error 0.354
+        with the sub-simplices, 2.557e-3 with the cones, 2.556e-3 on the exact
+        lattice). Qhull's triangulation of a group at round-off jitter may
+        overlap itself (11^3 lattice at 1e-11 h: sub-simplex volumes summing to
+        1.00025 of the cube's); the cones use only the group's surface. Cones
+        everywhere were worse (1e-1 h jitter: L2 1.37e-2 against 1.19e-2, 649
+        CG iterations against 35): their quadrature points crowd the faces.
+        """
+        d = self.dim
+        poly = self.kept & (self.element_size > d + 1)
+        ks = self.kept_simplices
+        el = self.simplex_element[ks]
+        sub = poly & ~self._coned
+        ks, el = ks[sub[el]], el[sub[el]]
+        verts = self.points[self.simplices[ks]]
+        if self._coned.any():
+            co, cv = self._cone_cells(poly & self._coned)
+            el, verts = np.r_[el, co], np.concatenate([verts, cv])
+        order = np.argsort(el, kind="stable")
+        return el[order], verts[order]
+
+    def _cone_cells(self, mask, local=False):
+        """Cones ``(owner, vertices (nc, 4, 3))`` from the node centroid of each element in
+        ``mask`` over its surface triangles (local coordinates if ``local``)."""
+        facets, owner = self.element_surface
+        sel = mask[owner]
+        fo = owner[sel]
+        pts = self._local if local else self.points
+        corners = pts[self.element_node_index[self.element_ptr[fo][:, None] + facets[sel]]]
+        cen = self.element_centroid - (self.shift if local else 0.0)
+        return fo, np.concatenate([cen[fo][:, None, :], corners], axis=1)
 
     @cached_property
     def kept_simplices(self):

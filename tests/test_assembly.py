@@ -26,8 +26,10 @@ def _skfem_p1(tess):
 
 @pytest.mark.parametrize("dim", [2, 3])
 def test_general_position_equals_p1(dim):
+    # general position and a tiny merge tolerance: every element a simplex
     rng = np.random.default_rng(4242)
-    tess = Tessellation(rng.random((800, dim)))
+    tess = Tessellation(rng.random((800, dim)), delta=1e-9)
+    assert tess.n_merged == 0
     A = Assembler(tess)
     b = _skfem_p1(tess)
     assert _rel(A.K(), asm(laplace, b)) < 1e-12

@@ -48,10 +48,21 @@ def test_convergence_rates(results, dim, kind):
 
 
 def test_jittered_close_to_p1(results):
-    # face lattices make some cospherical groups: MFEM ≈ P1, not equal
+    # groups within the merge tolerance of a sphere become polygons / polyhedra:
+    # MFEM is not P1 there, and no less accurate (measured 0-12 % better)
     for dim in (2, 3):
         for r in _rows(results, dim, "jittered"):
-            assert r["mfem_l2"] == pytest.approx(r["p1_l2"], rel=0.1)
+            assert r["mfem_l2"] <= r["p1_l2"] * (1 + 1e-9)
+            assert r["mfem_l2"] == pytest.approx(r["p1_l2"], rel=0.15)
+
+
+def test_random_default_tolerance_no_worse_than_p1(results):
+    # the main random columns use a tiny tolerance (plain Delaunay, = P1); the default
+    # one merges the groups within 1e-2 h of a sphere and is no less accurate
+    for dim in (2, 3):
+        for r in _rows(results, dim, "random"):
+            assert r["default_delta_merged"] > 0
+            assert r["default_delta_l2"] <= r["p1_l2"] * (1 + 1e-3)
 
 
 @pytest.mark.slow

@@ -55,10 +55,22 @@ def test_anisotropic_box_lattice():
 def test_general_position_is_plain_delaunay(dim):
     rng = np.random.default_rng(31337)
     p = rng.random((3000, dim))
-    t = Tessellation(p)
+    t = Tessellation(p, delta=1e-9)
     assert t.n_merged == 0 and t.flat.sum() == 0
     assert t.n_elements == len(t.simplices)
     assert np.all(t.element_size == dim + 1)
+    # the default tolerance merges only groups whose nodes lie within delta * h of
+    # their sphere (the mean of their robust members'; 2 delta h where two
+    # sub-groups with spheres agreeing within delta h were linked), into valid elements
+    t = Tessellation(p)
+    assert 0 < t.n_merged < 0.1 * t.n_elements
+    _assert_valid_tessellation(t, t.element_measure.sum(), None)
+    c, r = t._centre, t._radius
+    for e in np.flatnonzero(t.element_size > dim + 1)[:200]:
+        sims = t.element_simplices(e)
+        core = sims[t._core[sims]]
+        dist = np.linalg.norm(t._local[t.element_nodes(e)] - c[core].mean(axis=0), axis=1)
+        assert np.abs(dist - r[core].mean()).max() <= 2 * t.delta * t.h
 
 
 def test_jittered_lattice_keeps_face_nodes_on_boundary():
@@ -68,8 +80,9 @@ def test_jittered_lattice_keeps_face_nodes_on_boundary():
     t = Tessellation(jitter(p, h, 0.25, fixed=onb, seed=8128))
     assert set(t.boundary_nodes) == set(np.flatnonzero(onb))
     assert t.volume == pytest.approx(1.0, rel=1e-12)
-    # every flat simplex was assigned to exactly one group, none dropped
-    assert t.n_flat_unassigned == 0
+    # a flat simplex that fits no group (a face square between tetrahedra of different
+    # spheres) is a zero-measure element, kept inside the domain, not on the hull
+    _assert_flat_leftovers_on_hull(t, np.ones(3))
 
 
 def test_flat_simplex_never_joins_two_groups():
@@ -80,23 +93,28 @@ def test_flat_simplex_never_joins_two_groups():
     assert t.element_size.max() == 8
 
 
-def test_merge_tolerance_is_tiny():
-    # A square perturbed by 1e-6 h is not cocircular: two triangles, not one square.
-    p = np.array([[0, 0], [1, 0], [1, 1], [0, 1 + 1e-6]], float)
-    assert Tessellation(p).n_elements == 2
-    p[3, 1] = 1.0
-    assert Tessellation(p).n_elements == 1
+def test_merge_tolerance():
+    # A square whose fourth node lies 1e-3 h off the circle of the other three is one
+    # element at the default delta = 1e-2 h, two triangles at 1e-4 h; 0.1 h off:
+    # two triangles (h = 1, the median edge, so delta is absolute here).
+    for off, delta, n in ((1e-3, None, 1), (1e-3, 1e-4, 2), (0.1, None, 2), (0.0, 1e-9, 1)):
+        p = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], float)
+        c = np.array([0.5, 0.5])
+        p[3] = c + (p[3] - c) * (1 + off / np.linalg.norm(p[3] - c))
+        kw = {} if delta is None else {"delta": delta}
+        assert Tessellation(p, **kw).n_elements == n
 
 
 def test_chained_group_is_left_unmerged(caplog):
-    # Radii grow by 1e-6 around a 16-gon: each neighbour pair matches within
-    # delta = 1e-5 h, the whole chain does not -> left unmerged, logged.
+    # Radii grow by 1e-6 around a 16-gon (h = 1.11, the median edge): each pair of
+    # neighbouring triangles fits within delta = 3e-6 h, but the mean circle of the
+    # chain misses its end nodes by 7.5e-6 -> left unmerged, logged.
     m = 16
     ang = np.linspace(0, 2 * np.pi, m + 1)[:-1]
     r = 1 + 1e-6 * np.arange(m)
     p = np.c_[r * np.cos(ang), r * np.sin(ang)]
     with caplog.at_level(logging.WARNING, logger="mfem_py.tessellation"):
-        t = Tessellation(p, delta=1e-5)
+        t = Tessellation(p, delta=3e-6)
     assert "chained" in caplog.text
     assert t.n_elements == len(t.simplices) == m - 2
     # a loose tolerance covers the whole chain: one 16-node polygon
@@ -407,7 +425,6 @@ def test_offset_add_points_and_probe(backend):
     rng = np.random.default_rng(11)
     off = np.array([3e5, -7e5])
     p, q = rng.random((400, 2)), rng.random((5, 2)) * 0.8 + 0.1
-    full = Tessellation(p, delaunay="qhull")
     inc = Tessellation(p + off, incremental=True, delaunay=backend).add_points(q + off)
     ref = Tessellation(np.vstack([p, q]), delaunay="qhull")
     assert _element_sets(inc) == _element_sets(ref)
@@ -416,7 +433,6 @@ def test_offset_add_points_and_probe(backend):
     u = inc.points @ np.array([2.0, -1.0])
     got = evaluate(inc, u, x + off)
     assert np.allclose(got, (x + off) @ np.array([2.0, -1.0]), rtol=0, atol=1e-6)
-    assert full.n_elements == len(full.simplices)
 
 
 def test_complex_coordinates_refused():
@@ -425,3 +441,93 @@ def test_complex_coordinates_refused():
         Tessellation(p)
     with pytest.raises(ValueError, match="real"):
         Tessellation(p.real).find_simplex(p[:2] + 1j)
+
+
+# --------------------------------------------------------------- near-lattices
+def _near_lattice(dim, n, spacing, amplitude, seed):
+    """Box lattice of ``n`` cells a side, spacings ``spacing`` (dim,), interior nodes
+    moved by ``amplitude`` times the smallest spacing in a random direction."""
+    p = lattice(np.zeros(dim), np.full(dim, float(n)), 1.0) * np.asarray(spacing)
+    size = n * np.asarray(spacing)
+    onb = np.any((np.abs(p) < 1e-12) | (np.abs(p - size) < 1e-12), axis=1)
+    d = np.random.default_rng(seed).normal(size=p.shape)
+    d /= np.linalg.norm(d, axis=1)[:, None]
+    d[onb] = 0.0
+    return p + amplitude * min(spacing) * d, float(np.prod(size)), size
+
+
+def _assert_flat_leftovers_on_hull(t, size):
+    """Elements without measure are single flat simplices, as many as
+    :attr:`n_flat_unassigned`; those on a face of the box ``[0, size]`` are not kept,
+    the others are (no hole inside the domain)."""
+    zero = np.flatnonzero(t.element_measure <= 1e-10 * t.element_measure.mean())
+    assert len(zero) == t.n_flat_unassigned
+    assert np.all(t.element_size[zero] == t.dim + 1)
+    for e in zero:
+        x = t.points[t.element_nodes(e)]
+        on_face = np.any(np.all(np.abs(x) < 1e-12, axis=0)
+                         | np.all(np.abs(x - size) < 1e-12, axis=0))
+        assert t.kept[e] != on_face
+
+
+def _assert_valid_tessellation(t, volume, size):
+    """Every element a closed polygon / polyhedron, measures summing to the hull's, every
+    interior face shared by exactly two elements (hull faces by one)."""
+    dim = t.dim
+    assert t.element_measure.sum() == pytest.approx(volume, rel=1e-12)
+    if size is not None:
+        _assert_flat_leftovers_on_hull(t, size)
+    facets, owner = t.element_surface
+    F = np.bincount(owner, minlength=t.n_elements)
+    assert np.array_equal(F, t.element_size if dim == 2 else 2 * t.element_size - 4)
+    glob = np.sort(t.element_node_index[t.element_ptr[owner][:, None] + facets], axis=1)
+    _, inv, cnt = np.unique(glob, axis=0, return_inverse=True, return_counts=True)
+    assert cnt.max() == 2
+    if size is not None:  # faces seen by one element only lie on the box's faces
+        pts = t.points[glob[cnt[inv.ravel()] == 1]]             # (Fh, dim, dim)
+        on_face = np.any(np.all((np.abs(pts) < 1e-12)
+                                | (np.abs(pts - size) < 1e-12 * size.max()), axis=1), axis=1)
+        assert np.all(on_face)
+    if dim == 3:  # each element's surface: every edge on exactly two of its triangles
+        e = np.sort(np.concatenate([facets[:, [0, 1]], facets[:, [1, 2]], facets[:, [0, 2]]]), 1)
+        _, c = np.unique(np.c_[np.tile(owner, 3), e], axis=0, return_counts=True)
+        assert np.all(c == 2)
+
+
+from hypothesis import given, strategies as st  # noqa: E402
+
+
+@given(dim=st.sampled_from([2, 3]), n=st.integers(2, 5),
+       stretch=st.lists(st.floats(0.5, 2.0), min_size=3, max_size=3),
+       log_amp=st.floats(-14, np.log10(0.3)), seed=st.integers(0, 2 ** 16))
+def test_near_lattice_gives_valid_tessellation(dim, n, stretch, log_amp, seed):
+    """Near-lattices at every jitter from round-off to 0.3 h: a valid tessellation, an
+    assembled stiffness with zero row sums, and every cell one element (no slivers, no
+    locking) for jitter up to 1e-3 h."""
+    from mfem_py import stiffness
+    spacing = np.array(stretch[:dim]) / n
+    amp = 10.0 ** log_amp
+    p, vol, size = _near_lattice(dim, n, spacing, amp, seed)
+    t = Tessellation(p)
+    _assert_valid_tessellation(t, vol, size)
+    K = stiffness(t)
+    assert abs(K.sum(axis=1)).max() < 1e-9 * abs(K).max()
+    if amp <= 1e-3:
+        assert t.n_elements == n ** dim and np.all(t.element_size == 2 ** dim)
+
+
+@pytest.mark.parametrize("amp", [1e-12, 1e-11, 1e-9])
+def test_issue_near_lattice_example(amp):
+    # the 4^3 lattice of the issue (interior nodes moved by 1e-12 .. 1e-9 h) and 12^3
+    from mfem_py import stiffness
+    for n, seed in ((3, 1), (11, 1), (11, 7)):
+        h = 1 / n
+        p = lattice([0, 0, 0], [1, 1, 1], h)
+        onb = np.any((p == 0) | (p == 1), 1)
+        d = np.random.default_rng(seed).normal(size=p.shape)
+        d /= np.linalg.norm(d, axis=1)[:, None]
+        d[onb] = 0
+        t = Tessellation(p + amp * h * d)
+        _assert_valid_tessellation(t, 1.0, np.ones(3))
+        assert t.n_elements == n ** 3 and np.all(t.element_size == 8)
+        stiffness(t)

@@ -7,8 +7,10 @@
 (b) ``jittered`` — interior nodes moved by up to ±0.25 h, boundary nodes kept
     on the faces;
 (c) ``random``   — general position: uniform random interior points plus
-    random points on the faces/edges and the corners (no lattice): every EDT
-    element is a simplex, so MFEM must equal P1 on the same tessellation.
+    random points on the faces/edges and the corners (no lattice): with a tiny
+    merge tolerance (``RANDOM_DELTA``) every EDT element is a simplex, so MFEM
+    must equal P1 on the same tessellation; the "default δ" columns merge the
+    groups within the default tolerance of a sphere.
 
 scikit-fem columns on the same nodes: Q1 (``MeshQuad``/``MeshHex``) and P1 on
 the conforming ``init_tensor`` split for (a); P1 on the same Delaunay
@@ -45,6 +47,8 @@ from mfem_py.interpolate import evaluate
 logger = logging.getLogger("verification.poisson_cube")
 
 SEED = 1731
+#: Merge tolerance of the random clouds' main columns (general position: plain Delaunay).
+RANDOM_DELTA = 1e-9
 
 #: Levels: number of intervals per side. Finest 3-D lattice: 47^3 = 103,823 nodes.
 FULL = {2: [8, 16, 32, 64, 128, 320], 3: [6, 12, 18, 27, 46]}
@@ -159,9 +163,10 @@ def skfem_p1_same(tess):
     return _skfem_solve(mesh, ElementTriP1() if tess.dim == 2 else ElementTetP1(), 4)
 
 
-def mfem(points):
+def mfem(points, delta=None):
     t0 = time.perf_counter()
-    res = mfem_py.solve_poisson(points, source, on_boundary(points), 0.0, rtol=1e-10)
+    res = mfem_py.solve_poisson(points, source, on_boundary(points), 0.0, rtol=1e-10,
+                                delta=delta)
     wall = time.perf_counter() - t0
     l2, h1 = res.assembler.error_norms(res.u, exact, exact_grad, order=4)
     tess = res.tessellation
@@ -185,7 +190,10 @@ def run(levels=QUICK, out=None, plot=True):
             rows = []
             for n in ns:
                 p = cloud(kind, dim, n)
-                m = mfem(p)
+                # general position: with a tiny merge tolerance every element is a
+                # simplex and MFEM is P1; the default tolerance merges the few groups
+                # within 1e-2 h of a sphere (the "default δ" columns)
+                m = mfem(p, delta=RANDOM_DELTA if kind == "random" else None)
                 row = {"dim": dim, "kind": kind, "n": n, "h": 1.0 / n, "nodes": len(p),
                        "mfem_l2": m["l2"], "mfem_h1": m["h1"], "mfem_centre": m["centre"],
                        "mfem_wall_s": m["wall"], "cg_iterations": m["iterations"],
@@ -199,6 +207,10 @@ def run(levels=QUICK, out=None, plot=True):
                 else:
                     p1 = skfem_p1_same(m["res"].tessellation)
                     row.update(p1_l2=p1["l2"], p1_h1=p1["h1"], p1_centre=p1["centre"])
+                if kind == "random":
+                    md = mfem(p)
+                    row.update(default_delta_l2=md["l2"], default_delta_h1=md["h1"],
+                               default_delta_merged=md["n_merged"])
                 logger.info("%dD %-8s n=%4d nodes=%7d L2=%.3e H1=%.3e (%.1fs)", dim, kind, n,
                             len(p), m["l2"], m["h1"], m["wall"])
                 rows.append(row)
@@ -248,6 +260,9 @@ def markdown(results):
                 sep += "---|---|---|"
             hdr += " P1 L2 | rate | P1 H1 | P1 u(c) | CG it. |"
             sep += "---|---|---|---|---|"
+            if kind == "random":
+                hdr += " default δ: merged | L2 | H1 |"
+                sep += "---|---|---|"
             out += [hdr, sep]
             for r in rows:
                 line = (f"| {r['n']} | {r['nodes']} | {r['merged_elements']} | {_fmt(r['mfem_l2'])} | "
@@ -257,6 +272,9 @@ def markdown(results):
                     line += f" {_fmt(r['q1_l2'])} | {_fmt(r['q1_h1'])} | {r['q1_centre']:.5f} |"
                 line += (f" {_fmt(r['p1_l2'])} | {_fmt(r['p1_l2_rate'], '.2f')} | {_fmt(r['p1_h1'])} | "
                          f"{r['p1_centre']:.5f} | {r['cg_iterations']} |")
+                if kind == "random":
+                    line += (f" {r['default_delta_merged']} | {_fmt(r['default_delta_l2'])} | "
+                             f"{_fmt(r['default_delta_h1'])} |")
                 out.append(line)
             out.append("")
     return "\n".join(out) + "\n"
@@ -284,18 +302,24 @@ def _plot(lines, path):
     plt.close(fig)
 
 
-def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+def script_main(doc, run_fn, markdown_fn, levels, name, log, argv=None):
+    """Command line of a verification script: ``--quick`` (``levels[1]``) or the full
+    ``levels[0]``, ``--out``; runs, prints the table, writes ``name``.md/.json/.png."""
+    ap = argparse.ArgumentParser(description=doc.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="small levels (about a minute)")
     ap.add_argument("--out", default=str(Path(__file__).parent / "results"),
                     help="output folder (default verification/results)")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(message)s")
-    logger.setLevel(logging.INFO)
-    res = run(QUICK if args.quick else FULL, out=args.out)
-    print(markdown(res))
-    print(f"wrote {args.out}/poisson_cube.md, .json, .png")
+    log.setLevel(logging.INFO)
+    res = run_fn(levels[1] if args.quick else levels[0], out=args.out)
+    print(markdown_fn(res))
+    print(f"wrote {args.out}/{name}.md, .json, .png")
     return 0
+
+
+def main(argv=None):
+    return script_main(__doc__, run, markdown, (FULL, QUICK), "poisson_cube", logger, argv)
 
 
 if __name__ == "__main__":
