@@ -176,29 +176,6 @@ def _boundary_moments_2d(nodes):
     return b
 
 
-#: Order-2 triangle rule (barycentric points, equal weights 1/3): exact for the
-#: traces of the Laplace functions on a polyhedron's faces, linear on a triangle
-#: and bilinear on a rectangle.
-_FACE_RULE = np.array([[2 / 3, 1 / 6, 1 / 6], [1 / 6, 2 / 3, 1 / 6], [1 / 6, 1 / 6, 2 / 3]])
-
-
-def _boundary_moments_3d(nodes, faces):
-    """``∮ N_i n dA`` over the surface of polyhedra ``nodes`` (ne, m, 3) with surface
-    triangles ``faces`` (ne, F, 3), ``(ne, m, 3)``: the traces (the faces' own
-    functions) at the points of :data:`_FACE_RULE` on every triangle."""
-    from .shape import laplace_shape_3d
-
-    ne, m, _ = nodes.shape
-    F = faces.shape[1]
-    P = np.take_along_axis(nodes[:, None, :, :], faces[..., None], axis=2)   # (ne, F, 3, 3)
-    an = 0.5 * np.cross(P[:, :, 1] - P[:, :, 0], P[:, :, 2] - P[:, :, 0])    # area normals
-    out = np.einsum("efd,efd->ef", an, P[:, :, 0] - nodes.mean(axis=1)[:, None, :])
-    an *= np.where(out < 0, -1.0, 1.0)[..., None]
-    xb = np.einsum("qk,efkd->efqd", _FACE_RULE, P).reshape(-1, 3)
-    Nb, _ = laplace_shape_3d(xb, nodes, faces, owner=np.repeat(np.arange(ne), 3 * F))
-    return np.einsum("efqi,efd->eid", Nb.reshape(ne, F, 3, m), an) / 3.0
-
-
 def _gradient_correction(dN, w, owner, b):
     """Gradients ``dN`` (npts, m, d) at quadrature points (weights ``w``, element
     ``owner``) plus, per element, the constant that makes their quadrature sum equal
@@ -211,7 +188,14 @@ def _gradient_correction(dN, w, owner, b):
     correction (Talischi et al., *Gradient correction for polygonal and
     polyhedral finite elements*, IJNME 102, 2015) the assembled operators
     reproduce linear fields exactly; on boxes, where the quadrature is exact,
-    the correction is round-off.
+    the correction is round-off. Applied in 2-D only: the faces of a merged
+    near-cospherical polyhedron are not quite planar, and within that distance
+    of a face the Laplace functions change from nearly trilinear to the two
+    triangles' barycentric traces, a layer that the quadrature points never
+    see but the boundary moments do. Corrected, the 3-D Poisson error on a
+    near-lattice grew from 2.56e-3 to 2.87e-3 (1e-7 h jitter) and 4.92e-3
+    (1e-10 h); uncorrected, the 3-D patch test leaves ``|K u|`` of 1e-10 to
+    1e-2 of ``|K|`` (1e-10 h to 3e-3 h jitter, n = 4).
     """
     ne = b.shape[0]
     S = sp.csr_matrix((w, (owner, np.arange(len(w)))), shape=(ne, len(w)))
@@ -330,8 +314,8 @@ class Assembler:
                 raise RuntimeError(f"polyhedra with {m} nodes must have {F} hull triangles")
             faces = facets[start[pos][:, None] + np.arange(F)]  # (ne, F, 3)
             Nv, dN = laplace_shape_3d(xe, nodes, faces, owner=owner)
-        b = _boundary_moments_2d(nodes) if d == 2 else _boundary_moments_3d(nodes, faces)
-        dN = _gradient_correction(dN, dx.ravel(), owner, b)
+        if d == 2:  # 3-D: see _gradient_correction
+            dN = _gradient_correction(dN, dx.ravel(), owner, _boundary_moments_2d(nodes))
         phi = np.transpose(Nv.reshape(ns, nq, m), (2, 0, 1))
         dphi = np.transpose(dN.reshape(ns, nq, m, d), (2, 3, 0, 1))
         return PrecomputedBasis(phi, dphi, dx, np.transpose(x, (2, 0, 1)), enodes.T,

@@ -530,7 +530,11 @@ def _laplace3d_block(x, nodes, faces, nudged=False):
     near = h <= tol[:, None]
     on_edge = np.any(near & ~coplanar, axis=1)
     at_node = dd.min(axis=1) <= tol ** 2
-    special = on_edge | at_node
+    # outside a face plane: x on a face next to a reflex fold (a near-cospherical
+    # polyhedron whose faces are not quite planar), where the star formula picks
+    # the wrong face; the limit there is the face triangle's own (barycentric)
+    outside = np.any(h < -tol[:, None], axis=1)
+    special = on_edge | at_node | outside
     h = np.where(coplanar, hmin[:, None], h)
     hs = np.where(coplanar | special[:, None], 1.0, h)         # safe denominators
     r = np.where(coplanar, 1.0, hmin[:, None] / hs)            # r_f = hmin / h_f
@@ -659,11 +663,40 @@ def _laplace3d_block(x, nodes, faces, nudged=False):
         Nsp[k, pp] = ds[k, qn] / Ls
         Nsp[k, qn] += ds[k, pp] / Ls
         Nsp /= Nsp.sum(axis=1, keepdims=True)
+        out = outside[sidx]
+        if out.any():
+            fi = faces if faces.ndim == 3 else np.broadcast_to(faces, (n, F, 3))
+            Nsp[out] = _on_face_values(x[sidx[out]], nodes[sidx[out]], fi[sidx[out]])
         N[sidx] = Nsp
-        _no_second_nudge(nudged, "laplace_shape_3d")
+        if nudged:  # inside a reflex fold's wedge the formula's gradient is all there is
+            _no_second_nudge(np.any(~out), "laplace_shape_3d")
+            return N, dN
         dN[sidx] = _nudged_gradient(_laplace3d_block, x[sidx], g[sidx], nodes[sidx],
                                     faces if faces.ndim == 2 else faces[sidx])
     return N, dN
+
+
+def _on_face_values(x, nodes, faces):
+    """Barycentric coordinates of points ``x`` (k, 3) in the surface triangle that holds
+    them (the nearest plane among the triangles whose barycentric coordinates are
+    all >= -1e-9), as ``(k, m)`` values over the element's nodes."""
+    k, m = nodes.shape[:2]
+    P = np.take_along_axis(nodes[:, None, :, :], faces[..., None], axis=2)   # (k, F, 3, 3)
+    e1, e2 = P[:, :, 1] - P[:, :, 0], P[:, :, 2] - P[:, :, 0]
+    nrm = _cross(e1, e2)
+    n2 = _dot(nrm, nrm)
+    n2s = np.where(n2 > 0, n2, 1.0)
+    r = x[:, None, :] - P[:, :, 0]
+    dist = np.abs(_dot(r, nrm)) / np.sqrt(n2s)
+    b1 = _dot(_cross(r, e2), nrm) / n2s
+    b2 = _dot(_cross(e1, r), nrm) / n2s
+    lam = np.stack([1.0 - b1 - b2, b1, b2], axis=-1)                        # (k, F, 3)
+    inside = np.all(lam >= -1e-9, axis=-1) & (n2 > 0)
+    f = np.argmin(np.where(inside, dist, np.inf), axis=1)
+    rows = np.arange(k)
+    out = np.zeros((k, m))
+    np.add.at(out, (rows[:, None], faces[rows, f]), lam[rows, f])
+    return out
 
 
 def laplace_shape_3d(x, nodes, faces, owner=None):

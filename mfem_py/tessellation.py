@@ -61,9 +61,13 @@ DELAUNAY_BACKENDS = ("auto", "qhull", "triangle")
 
 #: Relative measure below which a simplex counts as flat (zero measure).
 FLAT_TOL = 1e-10
-#: Relative measure (volume / longest edge**dim) below which a simplex is a sliver
-#: (3-D) or a needle (2-D): its circumsphere is ill-conditioned, so it never
-#: defines a group's sphere; it joins a group whose sphere fits its nodes.
+#: Quality (measure / circumradius**dim) below which a simplex is a sliver (3-D) or
+#: a needle (2-D): its circumsphere is ill-conditioned, so it never defines a
+#: group's sphere (it joins a group whose sphere fits its nodes), and a polyhedron
+#: that contains one is integrated on cones (:attr:`Tessellation.polytope_cells`).
+#: Tetrahedra of a box with edges (1, 1/a, 1/a) have 1.33 / a**2: boxes up to
+#: aspect ratio 11 are not slivers; a face sliver of a jittered lattice has about
+#: the jitter / h.
 SLIVER_Q = 1e-2
 #: Largest reflex fold of a merged group's surface, relative to the distance from
 #: its node centroid to the facet's plane (see :func:`_bad_group_surfaces`).
@@ -222,7 +226,11 @@ def _adjacent_pairs(nb):
 
 def _sphere_residual(x, c, r):
     """Distance ``| |x - c| - r |`` of points ``x`` (..., d) from spheres ``(c, r)``."""
-    return np.abs(np.sqrt(np.einsum("...d,...d->...", x - c, x - c)) - r)
+    e = x - c
+    d2 = e[..., 0] * e[..., 0] + e[..., 1] * e[..., 1]      # (einsum with "..." was 5x slower)
+    if e.shape[-1] == 3:
+        d2 += e[..., 2] * e[..., 2]
+    return np.abs(np.sqrt(d2) - r)
 
 
 def _core_groups(pl, simp, nb, robust, c, r, tol):
@@ -340,7 +348,10 @@ def _bad_group_surfaces(pl, simp, nb, label, flat, tol):
     S, d1 = simp.shape
     d = d1 - 1
     size = np.bincount(label)
-    merged = size[label] > 1
+    # two triangles across an edge bound a quadrilateral whose four nodes lie within
+    # the tolerance of one circle, in circular order: convex up to the tolerance.
+    # Only larger 2-D groups are checked (on a near-lattice, most groups are squares)
+    merged = size[label] > (2 if d == 2 else 1)
     if not merged.any():
         return np.zeros(0, np.int64)
     nb_lab = np.where(nb >= 0, label[np.maximum(nb, 0)], -1)
@@ -360,11 +371,20 @@ def _bad_group_surfaces(pl, simp, nb, label, flat, tol):
     rid = np.concatenate([np.sort(np.delete(fac, j, axis=1), axis=1) for j in range(d)])
     far = fac.T.ravel()                                        # the node left out
     own = np.tile(np.arange(F), d)
-    order = np.lexsort(tuple(rid.T[::-1]) + (g[own],))
-    key = np.c_[g[own], rid][order]
-    first = np.r_[True, np.any(key[1:] != key[:-1], axis=1)]
-    run = np.diff(np.r_[np.flatnonzero(first), len(key)])
-    ok[key[first][run != 2, 0]] = False
+    gown = g[own]
+    if len(size) * float(n) ** (d - 1) < 2.0 ** 62:            # one packed int64 key
+        key = gown.astype(np.int64)
+        for j in range(d - 1):
+            key = key * n + rid[:, j]
+        order = np.argsort(key, kind="stable")
+        ks = key[order]
+        first = np.r_[True, ks[1:] != ks[:-1]]
+    else:
+        order = np.lexsort(tuple(rid.T[::-1]) + (gown,))
+        ks = np.c_[gown, rid][order]
+        first = np.r_[True, np.any(ks[1:] != ks[:-1], axis=1)]
+    run = np.diff(np.r_[np.flatnonzero(first), len(order)])
+    ok[gown[order][first][run != 2]] = False
     # convex up to tol, normals pointing away from the node centroid
     cen = np.stack([np.bincount(ng, weights=pl[nodes % n, j], minlength=len(size))
                     for j in range(d)], axis=1) / np.maximum(m, 1)[:, None]
@@ -606,6 +626,8 @@ class Tessellation:
         centre[ok], radius[ok] = circumspheres(verts[ok])
         self._centre = centre
         self._radius = radius
+        with np.errstate(invalid="ignore"):
+            self._sliver = ~self.flat & ~(vol > SLIVER_Q * radius ** d)
         tol = delta * node_h[self.simplices].mean(axis=1)
         self._tol = tol
 
@@ -767,7 +789,7 @@ class Tessellation:
         and :func:`_attach` for the two stages)."""
         S, d1 = self.simplices.shape
         flat, c, r, tol = self.flat, self._centre, self._radius, self._tol
-        robust = ~flat & (self.simplex_volume > SLIVER_Q * self._lmax ** self.dim)
+        robust = ~flat & ~self._sliver
         pl, simp = self._local, self.simplices
         nb = self.neighbors
         label, gc, gr = _core_groups(pl, simp, nb, robust, c, r, tol)
@@ -866,8 +888,7 @@ class Tessellation:
                 cones = np.bincount(owner, weights=simplex_measure(verts), minlength=E)
                 sub = self.element_measure
                 sliver = np.zeros(E, bool)
-                thin = nonflat[self.simplex_volume[nonflat]
-                               < SLIVER_Q * self._lmax[nonflat] ** self.dim]
+                thin = nonflat[self._sliver[nonflat]]
                 sliver[lab[thin]] = True
                 # Qhull's sub-simplices overlap: their volumes exceed the cones' (a
                 # flat fin, whose cones count twice, makes it the other way round)
