@@ -10,12 +10,16 @@ DESIGN §2.1–2.3 and Idelsohn, Calvo & Oñate (CMAME 192, 2003):
    Either triangulates every cospherical group arbitrarily (Qhull in 3-D
    also leaves zero-volume, "flat", tetrahedra in them); the EDT below
    makes the result independent of that choice.
-2. Extended Delaunay tessellation (EDT): neighbouring non-flat simplices whose
-   circumspheres coincide (centres and radii within ``delta * h``) are merged
-   into one polygon/polyhedron. Each flat simplex joins exactly one group, the
-   lowest-index non-flat neighbour whose sphere passes through all its nodes;
-   it never links two groups. A group whose members drift apart by more than
-   the tolerance (a chain) is left unmerged and logged.
+2. Extended Delaunay tessellation (EDT): simplices whose nodes lie within
+   ``delta * h`` of one sphere are merged into one polygon/polyhedron, tested
+   by node-to-sphere distances, never by circumcentre distances (a sliver's
+   circumcentre is ill-conditioned: on jittered lattices they lay a median
+   0.5 h from their cube's centre at every jitter). Robust simplices form core
+   groups; slivers and flat simplices join the group whose sphere fits their
+   nodes, and link two sub-groups whose spheres agree (the two halves of one
+   cube); invalid groups (not convex, no closed surface) are split back
+   (see :meth:`Tessellation._merge_nodes`, ``docs/edt.md``). The previous rule
+   (``merge="centres"``) is kept for comparison.
 3. Alpha-shape: element ``e`` is kept if ``R_e < alpha * h_e``
    (``h_e`` the mean of ``h`` over its nodes); ``alpha=None`` keeps the convex
    hull. Elements made only of wall nodes are rejected. Slivers (measure
@@ -61,8 +65,9 @@ DELAUNAY_BACKENDS = ("auto", "qhull", "triangle")
 
 #: Relative measure below which a simplex counts as flat (zero measure).
 FLAT_TOL = 1e-10
-#: Quality (measure / circumradius**dim) below which a simplex is a sliver (3-D) or
-#: a needle (2-D): its circumsphere is ill-conditioned, so it never defines a
+#: Quality (3-D: volume / circumradius**3; 2-D: area / longest edge**2) below which
+#: a simplex is a sliver (3-D) or a needle (2-D): its circumsphere is
+#: ill-conditioned, so it never defines a
 #: group's sphere (it joins a group whose sphere fits its nodes), and a polyhedron
 #: that contains one is integrated on cones (:attr:`Tessellation.polytope_cells`).
 #: Tetrahedra of a box with edges (1, 1/a, 1/a) have 1.33 / a**2: boxes up to
@@ -348,10 +353,7 @@ def _bad_group_surfaces(pl, simp, nb, label, flat, tol):
     S, d1 = simp.shape
     d = d1 - 1
     size = np.bincount(label)
-    # two triangles across an edge bound a quadrilateral whose four nodes lie within
-    # the tolerance of one circle, in circular order: convex up to the tolerance.
-    # Only larger 2-D groups are checked (on a near-lattice, most groups are squares)
-    merged = size[label] > (2 if d == 2 else 1)
+    merged = size[label] > 1
     if not merged.any():
         return np.zeros(0, np.int64)
     nb_lab = np.where(nb >= 0, label[np.maximum(nb, 0)], -1)
@@ -627,7 +629,10 @@ class Tessellation:
         self._centre = centre
         self._radius = radius
         with np.errstate(invalid="ignore"):
-            self._sliver = ~self.flat & ~(vol > SLIVER_Q * radius ** d)
+            # 3-D: against R, so that boxes up to aspect ratio 11 are not slivers; 2-D:
+            # against the longest edge (with R, the a/40 dam-break front led by 0.380
+            # instead of 0.338: needles next to the free surface counted as robust)
+            self._sliver = ~self.flat & ~(vol > SLIVER_Q * (radius if d == 3 else lmax) ** d)
         tol = delta * node_h[self.simplices].mean(axis=1)
         self._tol = tol
 
@@ -785,8 +790,14 @@ class Tessellation:
         return label
 
     def _merge_nodes(self):
-        """Node-to-sphere grouping (the default ``merge="nodes"``; see :func:`_core_groups`
-        and :func:`_attach` for the two stages)."""
+        """Node-to-sphere grouping (the default ``merge="nodes"``).
+
+        1. :func:`_core_groups`: robust simplices that fit each other's spheres;
+        2. :func:`_attach`: robust simplices left alone join a core group of
+           several, then slivers and flat simplices join any group, and link
+           two whose spheres agree; left-over slivers are elements of their own;
+        3. :meth:`_split_bad_groups`, :meth:`_leftover_flats`.
+        """
         S, d1 = self.simplices.shape
         flat, c, r, tol = self.flat, self._centre, self._radius, self._tol
         robust = ~flat & ~self._sliver

@@ -160,6 +160,10 @@ def _plot(res, path):
             a, e = np.array(pts).T
             style = "k-o" if k[0] == "centres" else "-."
             ax.loglog(a, e, style, label=_label(*k), lw=2 if k[0] == "centres" else 1, ms=4)
+        crash = [r["jitter"] for r in sub if "error" in r]
+        if crash:
+            ax.plot(crash, [max(r["l2"] for r in sub if "error" not in r)] * len(crash), "kx",
+                    ms=9, label="previous rule: ValueError")
         ax.axhline(lat, color="grey", ls=":", label="exact lattice")
         ax.axhline(1.5 * lat, color="grey", ls="--", lw=0.8, label="1.5 x lattice")
         ax.set_xlabel("jitter a (fraction of h)")
@@ -170,6 +174,11 @@ def _plot(res, path):
     from mfem_py.plot import save_figure
     save_figure(fig, path)
     plt.close(fig)
+
+
+def replot(out=Path(__file__).parent / "results"):
+    """Redraw ``edt_tolerance.png`` from ``edt_tolerance.json``."""
+    _plot(json.loads((Path(out) / "edt_tolerance.json").read_text()), Path(out) / "edt_tolerance.png")
 
 
 def main(argv=None):
