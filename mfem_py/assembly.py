@@ -40,6 +40,7 @@ from skfem.quadrature import get_quadrature
 from skfem.refdom import RefTet, RefTri
 
 from . import models
+from ._checks import point_values
 
 logger = logging.getLogger(__name__)
 
@@ -158,6 +159,51 @@ def _map(verts, Xref, W):
     return x, np.abs(detJ)[:, None] * W[None, :], invJ
 
 
+def _boundary_moments_2d(nodes):
+    """``∮ N_i n ds`` over the boundary of polygons ``nodes`` (ne, m, 2), ``(ne, m, 2)``.
+
+    Exact: on an edge the Laplace functions are the linear interpolation
+    between its two nodes, so each node gets half of the outward normal times
+    the length of each of its two edges.
+    """
+    from .shape import _ccw_polygons
+
+    _, _, order, P = _ccw_polygons(nodes)
+    e = np.roll(P, -1, axis=1) - P                      # edge k: P_k -> P_{k+1}
+    nrm = np.stack([e[..., 1], -e[..., 0]], axis=-1)     # outward (CCW) times length
+    b = np.empty_like(P)
+    np.put_along_axis(b, order[..., None], 0.5 * (nrm + np.roll(nrm, 1, axis=1)), axis=1)
+    return b
+
+
+def _gradient_correction(dN, w, owner, b):
+    """Gradients ``dN`` (npts, m, d) at quadrature points (weights ``w``, element
+    ``owner``) plus, per element, the constant that makes their quadrature sum equal
+    the boundary moments ``b`` (ne, m, d): ``Σ_q w_q ∇N_i(x_q) = ∮ N_i n``.
+
+    Linear completeness holds pointwise, but on a polygon / polyhedron that is
+    not cospherical the Laplace functions are rational and the quadrature of
+    ``∇N_i`` is not exact, so the Galerkin patch test failed (2-D, 0.25 h
+    jitter: ``|K u|`` 1.7e-4 at interior nodes for a linear ``u``). With the
+    correction (Talischi et al., *Gradient correction for polygonal and
+    polyhedral finite elements*, IJNME 102, 2015) the assembled operators
+    reproduce linear fields exactly; on boxes, where the quadrature is exact,
+    the correction is round-off. Applied in 2-D only: the faces of a merged
+    near-cospherical polyhedron are not quite planar, and within that distance
+    of a face the Laplace functions change from nearly trilinear to the two
+    triangles' barycentric traces, a layer that the quadrature points never
+    see but the boundary moments do. Corrected, the 3-D Poisson error on a
+    near-lattice grew from 2.56e-3 to 2.87e-3 (1e-7 h jitter) and 4.92e-3
+    (1e-10 h); uncorrected, the 3-D patch test leaves ``|K u|`` of 1e-10 to
+    1e-2 of ``|K|`` (1e-10 h to 3e-3 h jitter, n = 4).
+    """
+    ne = b.shape[0]
+    S = sp.csr_matrix((w, (owner, np.arange(len(w)))), shape=(ne, len(w)))
+    vol = np.asarray(S.sum(axis=1)).ravel()
+    s = (S @ dN.reshape(len(w), -1)).reshape(b.shape)
+    return dN + ((b - s) / vol[:, None, None])[owner]
+
+
 @dataclass
 class Assembler:
     """Build MFEM operators on one :class:`~mfem_py.tessellation.Tessellation`.
@@ -216,8 +262,11 @@ class Assembler:
         out += self._cache[key]
         key = ("polytope", poly_order)
         if key not in self._cache:
-            self._cache[key] = [self._polytope_basis(ks[size == m], int(m), poly_order)
-                                for m in np.unique(size[size > d + 1])]
+            cell_elem, cell_verts = t.polytope_cells
+            csize = t.element_size[cell_elem]
+            self._cache[key] = [self._polytope_basis(cell_elem[csize == m], cell_verts[csize == m],
+                                                     int(m), poly_order)
+                                for m in np.unique(csize)]
         out += self._cache[key]
         if not out:
             raise ValueError("the tessellation has no kept element to assemble on")
@@ -237,13 +286,13 @@ class Assembler:
         return PrecomputedBasis(phi, dphi, dx, np.transpose(x, (2, 0, 1)),
                                 self.tess.simplices[simp].T, len(self.tess.points))
 
-    def _polytope_basis(self, subs, m, order):
+    def _polytope_basis(self, elem, verts, m, order):
+        """Basis of the ``m``-node polytopes on their integration cells (``elem``, ``verts``:
+        see :attr:`Tessellation.polytope_cells`)."""
         from .shape import laplace_shape_2d, laplace_shape_3d
 
         t = self.tess
         d = t.dim
-        elem = t.simplex_element[subs]
-        verts = t.points[t.simplices[subs]]
         Xref, W = _rule(d, order)
         x, dx, _ = _map(verts, Xref, W)
         ns, nq = dx.shape
@@ -265,6 +314,8 @@ class Assembler:
                 raise RuntimeError(f"polyhedra with {m} nodes must have {F} hull triangles")
             faces = facets[start[pos][:, None] + np.arange(F)]  # (ne, F, 3)
             Nv, dN = laplace_shape_3d(xe, nodes, faces, owner=owner)
+        if d == 2:  # 3-D: see _gradient_correction
+            dN = _gradient_correction(dN, dx.ravel(), owner, _boundary_moments_2d(nodes))
         phi = np.transpose(Nv.reshape(ns, nq, m), (2, 0, 1))
         dphi = np.transpose(dN.reshape(ns, nq, m, d), (2, 3, 0, 1))
         return PrecomputedBasis(phi, dphi, dx, np.transpose(x, (2, 0, 1)), enodes.T,
@@ -291,10 +342,15 @@ class Assembler:
         return [asm(models.gradient_form(k), self.bases("G")) for k in range(self.tess.dim)]
 
     def load(self, f):
-        """Load vector ``f_i = ∫ f N_i`` for a callable ``f(x)``, ``x`` of shape ``(n, dim)``."""
+        """Load vector ``f_i = ∫ f N_i`` for a callable ``f(x)``, ``x`` of shape ``(n, dim)``.
+
+        ``f`` must return one real value per point, shape ``(n,)``; a scalar
+        (a constant source, e.g. ``lambda x: 1.0``) is broadcast. Any other
+        result raises ``ValueError`` naming the shape it had.
+        """
         if not callable(f):
             raise ValueError("f must be a callable f(x) with x of shape (n, dim)")
-        return asm(models.source_load(f), self.bases("load"))
+        return asm(models.source_load(lambda x: point_values(f(x), len(x))), self.bases("load"))
 
     def flow_operators(self):
         """``(K, M_lumped, G)`` assembled in one pass over shared sparsity.
@@ -379,7 +435,7 @@ class Assembler:
             uh = b.interpolate(u)
             d, ne, nq = b.xq.shape
             x = b.xq.reshape(d, -1).T
-            e = np.asarray(uh).reshape(-1) - exact(x)
+            e = np.asarray(uh).reshape(-1) - point_values(exact(x), len(x), "exact")
             g = uh.grad.reshape(d, -1).T - exact_grad(x)
             w = b.dx.reshape(-1)
             l2 += float(np.sum(w * e ** 2))

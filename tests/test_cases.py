@@ -27,9 +27,9 @@ def test_column_at_the_right_wall_mirrors_the_left_wall_run():
     right = run(dam_break(10, side="right"), "mfem")
     qhull = run(dam_break(10), "mfem", delaunay="qhull")
     spread = _max_dZ(left, qhull)
-    assert 0.0 < _max_dZ(left, right) <= max(spread, 0.05)
-    leads = [r.summary["front_max_lead"] for r in (left, right, qhull)]
-    assert np.ptp(leads) < 0.02
+    assert 0.0 < _max_dZ(left, right) <= spread + 0.01
+    lead = {k: r.summary["front_max_lead"] for k, r in (("L", left), ("R", right), ("Q", qhull))}
+    assert abs(lead["R"] - lead["L"]) <= abs(lead["Q"] - lead["L"]) + 0.01
     # the right-wall column is measured from the right wall: it starts at Z = 1, H = 1
     assert right.series["Z"][0] == pytest.approx(1.0, abs=0.05)
     assert right.summary["height_rms"] == pytest.approx(left.summary["height_rms"], abs=0.01)

@@ -526,14 +526,15 @@ def test_floor_film_is_checked():
 
 @pytest.mark.parametrize("mode,bounded", [("hydrostatic", True), (None, False)])
 def test_floor_pressure_under_the_surge_stays_below_the_static_column(mode, bounded):
-    # a/10 dam break to T = 3: on the floor ahead of the column (1.5a < x < 3.9a)
+    # a/10 dam break to T = 2.8: on the floor ahead of the column (1.5a < x < 3.9a)
     # the pressure of the spreading surge should stay below the column's own
     # static bottom pressure rho g 2a. Solved for under the one-node film at the
     # tip, the floor took 6,963 Pa (2.4 rho g 2a); with the film's hydrostatic
     # pressure 1,398 Pa.
     from mfem_py.dambreak import dam_break_solver, dam_break_scales
     a = 0.146
-    _, _, _, t_end = dam_break_scales(10, a, 2 * a)
+    # T <= 2.8: the spreading surge, before its tip reaches the far wall (impact)
+    _, _, _, t_end = dam_break_scales(10, a, 2 * a, T_end=2.8)
     # walls at the column height: the geometry the film spikes were measured in
     sol, _ = dam_break_solver(10, floor_film=mode, tank_height=2 * a)
     peak = [0.0]
@@ -552,7 +553,9 @@ def test_direct_pressure_solve_matches_cg_after_20_dam_break_steps():
     from mfem_py.solvers import default_pressure_solver
     runs = []
     for solver in ("direct", default_pressure_solver(2, rtol=1e-12)):
-        sol, _ = dam_break_solver(10, pressure_solver=solver)
+        # the volume correction's own solve runs to 1e-3 by design: off here
+        sol, _ = dam_break_solver(10, pressure_solver=solver, volume_correction=None,
+                                  volume_relax=None)
         x0 = sol.state.x.copy()
         for _ in range(20):
             sol.step()
