@@ -1,0 +1,56 @@
+"""Through the impact (verification/impact.py): volume, cloud, mass and energy, wall pressure.
+
+The default suite runs Lobovský's tank at H/15 to T = 4 (past the impact and the run-up);
+the slow tests run H/30 to T = 8 and the Koshizuka & Oka tank to T = 12 with every bound.
+"""
+import pytest
+
+from _scripts import load
+
+from mfem_py.cases import dam_break, lobovsky
+
+impact = load("verification/impact.py")
+
+
+def _common_bounds(s):
+    assert s["error"] is None
+    assert s["dV_max_pct"] <= 2.0                  # fluid volume at every step
+    assert s["mass_change_max_pct"] <= 0.1         # node management moves mass, never makes it
+    lo, hi = s["n_fluid_range_pct"]
+    assert -25 <= lo and hi <= 25                  # volume not bought with insertion
+    assert s["nn_min"] >= 0.2 and s["wall_min"] >= 0.2
+    assert s["halved_pct"] < 1.0
+    assert s["energy_max_rel"] <= 0.01             # KE + PE never above E0 by more than 1 %
+
+
+def test_lobovsky_h15_through_the_impact():
+    res = impact.run_one(lobovsky(15, T_end=4.0))
+    s = res["summary"]
+    assert s["T_reached"] == pytest.approx(4.0)
+    _common_bounds(s)
+    assert s["nodes_lost"] == 0
+    assert abs(s["first_rise"] - s["first_rise_exp"]) <= 0.05
+    assert s["rms_H1"] <= 0.05 and s["rms_H3"] <= 0.05
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=False, reason="open (docs/impact.md): the sensor-1 medians over "
+                   "T in [3, 5] lie 35-40 % above the experiment's, the run-up jet reaches "
+                   "about 3 sqrt(2gH) and a few nodes leave over the wall top")
+def test_lobovsky_h30_to_T8():
+    s = impact.run_one(lobovsky(30, T_end=8.0))["summary"]
+    _common_bounds(s)
+    assert s["nodes_lost"] == 0 and s["vmax_ratio"] <= 2.5 and s["nn_p1_min"] >= 0.5
+    assert abs(s["first_rise"] - s["first_rise_exp"]) <= 0.05
+    for m, e in zip(s["sensor_medians"], s["sensor_medians_exp"]):
+        assert abs(m / e - 1) <= 0.25
+    assert s["rms_H1"] <= 0.05 and s["rms_H3"] <= 0.05
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=False, reason="open (docs/impact.md): the run-up jet at the impact "
+                   "exceeds 2.5 sqrt(2gH0) and nodes leave over the 4a wall top")
+def test_koshizuka_oka_a20_to_T12():
+    s = impact.run_one(dam_break(20, T_end=12.0))["summary"]
+    _common_bounds(s)
+    assert s["nodes_lost"] == 0 and s["vmax_ratio"] <= 2.5
