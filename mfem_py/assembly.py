@@ -289,7 +289,7 @@ class Assembler:
     def _polytope_basis(self, elem, verts, m, order):
         """Basis of the ``m``-node polytopes on their integration cells (``elem``, ``verts``:
         see :attr:`Tessellation.polytope_cells`)."""
-        from .shape import laplace_shape_2d, laplace_shape_3d
+        from .shape import element_shape
 
         t = self.tess
         d = t.dim
@@ -300,20 +300,9 @@ class Assembler:
         xe = x.reshape(ns * nq, d)
         # one geometry per distinct element, shared by the points of its sub-simplices
         ue, inv = np.unique(elem, return_inverse=True)
-        nodes = t.points[t.element_node_index[t.element_ptr[ue][:, None] + np.arange(m)]]
         owner = np.repeat(inv, nq)
-        if d == 2:
-            Nv, dN = laplace_shape_2d(xe, nodes, owner=owner)
-        else:
-            facets, fowner = t.element_surface
-            F = 2 * m - 4
-            uf, start = np.unique(fowner, return_index=True)
-            cnt = np.diff(np.r_[start, len(fowner)])
-            pos = np.searchsorted(uf, ue)
-            if np.any(cnt[pos] != F):
-                raise RuntimeError(f"polyhedra with {m} nodes must have {F} hull triangles")
-            faces = facets[start[pos][:, None] + np.arange(F)]  # (ne, F, 3)
-            Nv, dN = laplace_shape_3d(xe, nodes, faces, owner=owner)
+        unodes, Nv, dN = element_shape(t, ue, xe, owner=owner)
+        nodes = t.points[unodes]
         if d == 2:  # 3-D: see _gradient_correction
             dN = _gradient_correction(dN, dx.ravel(), owner, _boundary_moments_2d(nodes))
         phi = np.transpose(Nv.reshape(ns, nq, m), (2, 0, 1))

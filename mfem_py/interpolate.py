@@ -5,7 +5,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ._checks import as_points
-from .shape import laplace_shape_2d, laplace_shape_3d
+from .shape import element_shape
 
 __all__ = ["locate", "probe_matrix", "evaluate"]
 
@@ -43,19 +43,9 @@ def probe_matrix(tess, x, kept_only=True):
         inside &= tess.kept[np.maximum(e, 0)]
     rows, cols, vals = [], [], []
     size = np.where(inside, tess.element_size[np.maximum(e, 0)], 0)
-    facets, owner = tess.element_surface if tess.dim == 3 else (None, None)
     for m in np.unique(size[size > 0]):
         k = np.flatnonzero(size == m)
-        ek = e[k]
-        enodes = tess.element_node_index[tess.element_ptr[ek][:, None] + np.arange(m)]
-        nodes = tess.points[enodes]
-        if tess.dim == 2:
-            N, _ = laplace_shape_2d(x[k], nodes)
-        else:
-            F = 2 * m - 4
-            start = np.searchsorted(owner, ek)
-            faces = facets[start[:, None] + np.arange(F)]
-            N, _ = laplace_shape_3d(x[k], nodes, faces)
+        enodes, N, _ = element_shape(tess, e[k], x[k])
         rows.append(np.repeat(k, m))
         cols.append(enodes.ravel())
         vals.append(N.ravel())

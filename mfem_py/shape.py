@@ -1088,3 +1088,49 @@ def laplace_shape(x, nodes, faces=None, owner=None):
     if faces is None:
         raise ValueError("laplace_shape in 3-D needs the boundary triangles (faces)")
     return laplace_shape_3d(x, nodes, faces, owner=owner)
+
+
+def element_shape(tess, elements, x, owner=None):
+    """Laplace shape functions and gradients of tessellation elements at points.
+
+    The one path by which assembly, interpolation and node insertion evaluate
+    the elements' shape functions.
+
+    Parameters
+    ----------
+    tess : Tessellation
+    elements : array_like of int, shape (ne,)
+        Elements, all with the same number ``m`` of nodes.
+    x : array_like, shape (n, dim)
+        Points; ``x[k]`` lies in ``elements[owner[k]]``.
+    owner : array_like of int, shape (n,), optional
+        Default: one point per element (``n == ne``).
+
+    Returns
+    -------
+    enodes : ndarray of int, shape (ne, m)
+        The elements' nodes (global indices), in the order of the columns of ``N``.
+    N : ndarray, shape (n, m)
+    dN : ndarray, shape (n, m, dim)
+    """
+    e = np.asarray(elements, np.int64)
+    m = np.unique(tess.element_size[e])
+    if m.size > 1:
+        raise ValueError(f"elements of one call must have the same size, got sizes {m.tolist()}")
+    m = int(m[0]) if m.size else tess.dim + 1
+    owner = np.arange(len(e)) if owner is None else np.asarray(owner, np.int64)
+    enodes = tess.element_node_index[tess.element_ptr[e][:, None] + np.arange(m)]
+    nodes = tess.points[enodes]
+    if tess.dim == 2:
+        N, dN = laplace_shape_2d(x, nodes, owner=owner)
+        return enodes, N, dN
+    facets, fowner = tess.element_surface
+    F = 2 * m - 4
+    uf, start = np.unique(fowner, return_index=True)
+    cnt = np.diff(np.r_[start, len(fowner)])
+    pos = np.searchsorted(uf, e)
+    if np.any(uf[np.minimum(pos, len(uf) - 1)] != e) or np.any(cnt[pos] != F):
+        raise RuntimeError(f"polyhedra with {m} nodes must have {F} hull triangles")
+    faces = facets[start[pos][:, None] + np.arange(F)]  # (ne, F, 3)
+    N, dN = laplace_shape_3d(x, nodes, faces, owner=owner)
+    return enodes, N, dN

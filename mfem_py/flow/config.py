@@ -148,6 +148,13 @@ class FlowConfig:
         ``-inversion_tol * h**dim``.
     delaunay : {"auto", "qhull", "triangle"}
         Delaunay backend of the tessellations.
+    delta : float
+        EDT tolerance of the tessellations (times ``h``); the tessellation's
+        default (:data:`mfem_py.tessellation.DELTA`).
+    edt : {"nodes", "centres"}
+        EDT grouping rule (:class:`~mfem_py.Tessellation`'s ``merge``): by
+        node-to-sphere distance (default) or by circumcentre distance (the
+        earlier rule, kept for comparison).
     """
 
     h: float
@@ -171,10 +178,14 @@ class FlowConfig:
     max_halvings: int = 6
     inversion_tol: float = 0.01
     delaunay: str = "auto"
+    delta: float = None
+    edt: str = "nodes"
 
     def __post_init__(self):
-        from ..tessellation import DELAUNAY_BACKENDS
-        for name in ("h", "alpha", "dt_max", "dt_min", "merge_tol"):
+        from ..tessellation import DELAUNAY_BACKENDS, DELTA
+        if self.delta is None:
+            object.__setattr__(self, "delta", DELTA)
+        for name in ("h", "alpha", "dt_max", "dt_min", "merge_tol", "delta"):
             _check_number(getattr(self, name), name, 0.0, lo_open=True)
         _check_number(self.cfl, "cfl", 0.0, 1.0, lo_open=True)
         _check_number(self.theta, "theta", 0.0, 1.0)
@@ -195,6 +206,8 @@ class FlowConfig:
         if self.floor_film not in FLOOR_FILM_MODES:
             raise ValueError(f"floor_film must be 'hydrostatic', 'zero' or None, got "
                              f"{self.floor_film!r}")
+        if self.edt not in ("nodes", "centres"):
+            raise ValueError(f"edt must be 'nodes' or 'centres', got {self.edt!r}")
         if self.delaunay not in DELAUNAY_BACKENDS:
             raise ValueError(f"delaunay backend must be one of {DELAUNAY_BACKENDS}, got "
                              f"{self.delaunay!r}")

@@ -58,11 +58,12 @@ def insertion_sites(tess, is_wall, threshold):
 
     Measured per sub-simplex so that a lattice square (two half-squares) is
     not "big". Returns ``(xc, groups)`` with the centroids ``(M, dim)`` and,
-    per element size, ``(rows, enodes, N)``: the rows of ``xc``, the element
-    nodes and their shape-function values at the centroid (the nodal mean
-    on a simplex); ``None`` when nothing is to be inserted.
+    per element size, ``(rows, enodes, N, measure)``: the rows of ``xc``, the
+    element nodes, their shape-function values at the centroid (the nodal
+    mean on a simplex) and the element measures; ``None`` when nothing is to
+    be inserted.
     """
-    from ..shape import laplace_shape_2d, laplace_shape_3d
+    from ..shape import element_shape
 
     d = tess.dim
     has_fluid = np.logical_or.reduceat(~is_wall[tess.element_node_index], tess.element_ptr[:-1])
@@ -75,17 +76,12 @@ def insertion_sites(tess, is_wall, threshold):
     for m in np.unique(sizes):  # a few element sizes
         e = big[sizes == m]
         elems.append(e)
-        enodes = tess.element_node_index[tess.element_ptr[e][:, None] + np.arange(m)]
         xc = tess.element_centroid[e]
-        if m == d + 1:
+        if m == d + 1:  # a simplex: the nodal mean
+            enodes = tess.element_node_index[tess.element_ptr[e][:, None] + np.arange(m)]
             N = np.full((len(e), m), 1.0 / m)
-        elif d == 2:
-            N, _ = laplace_shape_2d(xc, tess.points[enodes], owner=np.arange(len(e)))
         else:
-            facets, fowner = tess.element_surface
-            first = np.searchsorted(fowner, e)
-            faces = facets[first[:, None] + np.arange(2 * m - 4)]
-            N, _ = laplace_shape_3d(xc, tess.points[enodes], faces, owner=np.arange(len(e)))
+            enodes, N, _ = element_shape(tess, e, xc)
         groups.append((np.arange(start, start + len(e)), enodes, N, tess.element_measure[e]))
         start += len(e)
     return tess.element_centroid[np.concatenate(elems)], groups

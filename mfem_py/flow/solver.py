@@ -189,7 +189,7 @@ class FlowSolver:
             from .shifting import local_spacing
             h = local_spacing(s.x, c.h)
         return Tessellation(s.x, alpha=c.alpha, h=h, is_wall=s.is_wall, validate=validate,
-                            delaunay=c.delaunay,
+                            delaunay=c.delaunay, delta=c.delta, merge=c.edt,
                             solid=self._solid if self.walls.has_solids else None)
 
     def _solid(self, x):
