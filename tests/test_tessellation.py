@@ -113,7 +113,7 @@ def test_chained_group_is_left_unmerged(caplog):
     ang = np.linspace(0, 2 * np.pi, m + 1)[:-1]
     r = 1 + 1e-6 * np.arange(m)
     p = np.c_[r * np.cos(ang), r * np.sin(ang)]
-    with caplog.at_level(logging.WARNING, logger="mfem_py.tessellation"):
+    with caplog.at_level(logging.INFO, logger="mfem_py.tessellation"):
         t = Tessellation(p, delta=3e-6)
     assert "chained" in caplog.text
     assert t.n_elements == len(t.simplices) == m - 2
