@@ -238,9 +238,12 @@ def _sphere_residual(x, c, r):
     return np.abs(np.sqrt(d2) - r)
 
 
-def _core_groups(pl, simp, nb, robust, c, r, tol):
+def _core_groups(pl, simp, nb, robust, c, r, tol, agree=False):
     """Groups of robust (non-sliver) simplices: neighbours each of whose opposite
     vertex lies within the tolerance of the other's circumsphere, connected.
+    With ``agree``, neighbours must also have centres and radii within the tolerance
+    (for slivers, whose spheres are ill-conditioned: two nearly coplanar slivers of
+    radius 1e8 h fit each other's nodes and nothing else).
 
     Returns ``label`` (``-1`` for the other simplices) and the groups' spheres
     (mean centre and radius of their members). A group with a node farther
@@ -254,6 +257,8 @@ def _core_groups(pl, simp, nb, robust, c, r, tol):
     ptol = np.minimum(tol[s], tol[t])
     fit = ((_sphere_residual(pl[simp[t, kt]], c[s], r[s]) <= ptol)
            & (_sphere_residual(pl[simp[s, ks]], c[t], r[t]) <= ptol))
+    if agree:
+        fit &= (np.linalg.norm(c[s] - c[t], axis=1) <= ptol) & (np.abs(r[s] - r[t]) <= ptol)
     s, t = s[fit], t[fit]
     label = np.full(S, -1)
     rob = np.flatnonzero(robust)
@@ -331,6 +336,27 @@ def _attach(pl, simp, nb, label, gc, gr, tol, free, target, sweeps=4):
         label[f[fi[first]]] = g[first]
         free[f[fi[first]]] = False
     return label, (np.concatenate(edges) if edges else np.zeros((0, 2), np.int64))
+
+
+def _sliver_groups(pl, simp, nb, rest, c, r, tol, lmax):
+    """Elements of the slivers ``rest`` that joined no group.
+
+    Those whose spheres agree and are no larger than their longest edge group like
+    robust simplices (:func:`_core_groups` with ``agree``): an exactly cospherical set
+    that Qhull cut into slivers only (between two lattice blobs, R / lmax 0.6-0.8). The
+    others are elements of their own (P1): a larger sphere is set by the sliver's
+    thickness, not by its nodes (a hull-face sliver at 1e-8 h jitter has R ~ 1e8 h,
+    which every nearly coplanar node fits), and for that reason no flat simplex joins a
+    left-over sliver either (see :meth:`Tessellation._leftover_flats`).
+
+    Returns ``label`` (-1 outside ``rest``) and the groups' centres and radii.
+    """
+    with np.errstate(invalid="ignore"):
+        sized = rest & (r <= lmax)
+    label, gc, gr = _core_groups(pl, simp, nb, sized, c, r, tol, agree=True)
+    alone = np.flatnonzero(rest & ~sized)
+    label[alone] = len(gr) + np.arange(alone.size)
+    return label, np.r_[gc, c[alone]], np.r_[gr, r[alone]]
 
 
 def _bad_group_surfaces(pl, simp, nb, label, flat, tol):
@@ -658,7 +684,10 @@ class Tessellation:
             # against the longest edge (with R, the a/40 dam-break front led by 0.380
             # instead of 0.338: needles next to the free surface counted as robust)
             self._sliver = ~self.flat & ~(vol > SLIVER_Q * (radius if d == 3 else lmax) ** d)
-        tol = self.delta * self._node_h[self.simplices].mean(axis=1)
+        # the tolerance scales with the simplex's shortest edge where that is below the
+        # node spacing: a node off the sphere by e moves the Voronoi vertices next to an
+        # edge of length l by about e / l of the element size, so this bounds N_i >= -C delta
+        tol = self.delta * np.minimum(self._node_h[self.simplices].mean(axis=1), np.sqrt(lmin))
         self._tol = tol
 
     def _set_spacing(self, h, lmin, elen):
@@ -854,16 +883,13 @@ class Tessellation:
         label, more = _attach(pl, simp, nb, label, gc, gr, tol, label < 0,
                               np.ones(len(gr), bool))
         edges = np.r_[edges, more]
-        # 3. left-over slivers become groups of their own, which left-over flat
-        # simplices may then join
-        rest = np.flatnonzero((label < 0) & ~flat)
-        if rest.size:
-            label[rest] = len(gr) + np.arange(rest.size)
-            gc, gr = np.r_[gc, c[rest]], np.r_[gr, r[rest]]
+        # 3. left-over slivers: groups of their own (see _sliver_groups)
+        rest = (label < 0) & ~flat
+        if rest.any():
+            lab_s, sc, sr = _sliver_groups(pl, simp, nb, rest, c, r, tol, self._lmax)
+            label[rest] = len(gr) + lab_s[rest]
+            gc, gr = np.r_[gc, sc], np.r_[gr, sr]
             core[rest] = True
-            label, more = _attach(pl, simp, nb, label, gc, gr, tol, label < 0,
-                                  np.ones(len(gr), bool))
-            edges = np.r_[edges, more]
         n_groups = len(gr)
         if len(edges):  # sub-groups linked through a simplex on both their spheres
             _, glab = _pair_components(edges[:, 0], edges[:, 1], n_groups)

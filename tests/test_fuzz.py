@@ -12,11 +12,11 @@ either Delaunay backend in 2-D. The invariants are checked with independent comp
   ``[delta/10, 10 delta]``, where the EDT merge is a threshold decision);
 * on every kept element the shape functions form a partition of unity, reproduce linear
   fields (values and gradients) and are non-negative (down to -delta on groups merged within
-  the EDT tolerance); the quadrature measure is the volume.
+  the EDT tolerance); the quadrature measure is the volume (less the flat simplices', which
+  have no quadrature).
 
-The default suite runs a few hundred examples; ``-m slow`` runs over 10,000. Near-cospherical
-clouds (jitter around the EDT tolerance in 2-D, from 1e-12 to 1e-7 h in 3-D) get the measure and
-facet checks only: the failing examples found there are kept in :data:`KNOWN`. A boundary facet
+The default suite runs a few hundred examples; ``-m slow`` runs 10,000 of each property; the failing
+examples found on the way are kept in :data:`FIXED`. A boundary facet
 is oriented by the opposite node of its simplex, or by its element's centroid where that node
 lies in the facet's plane within round-off (flat simplices).
 """
@@ -64,11 +64,10 @@ def cloud(dim, kind, seed, size, amplitude):
     return grid + amplitude * rng.uniform(-1, 1, grid.shape)
 
 
-def in_band(dim, amplitude):
-    """Jitter where only the measure checks hold (see the ``KNOWN`` regression cases): around
-    the EDT tolerance in 2-D, over ``[1e-12, 1e-7] h`` in 3-D."""
-    lo, hi = (DELTA / 10, 10 * DELTA) if dim == 2 else (1e-12, 1e-7)
-    return lo <= amplitude <= hi
+def in_band(amplitude):
+    """Jitter around the EDT tolerance, ``[DELTA / 10, 10 DELTA] h``, where merging a group is
+    a threshold decision that the input order may tip."""
+    return DELTA / 10 <= amplitude <= 10 * DELTA
 
 
 @st.composite
@@ -186,7 +185,10 @@ def check_shape_functions(tess):
         eye = np.eye(dim)[:, :, None, None]
         assert np.all(np.abs(grad_x - eye) <= SHAPE_TOL * big)
         measure += float(b.dx.sum())
-    assert abs(measure - tess.volume) <= 1e-10 * max(tess.volume, 1.0)
+    # the quadrature skips the flat simplices, each of measure <= FLAT_TOL lmax^d by definition
+    flat = tess.flat & tess.kept[tess.simplex_element]
+    skipped = FLAT_TOL * float(np.sum(_lmax(pts, tess.simplices[flat]) ** dim))
+    assert abs(measure - tess.volume) <= 1e-12 * max(tess.volume, 1.0) + skipped
 
 
 def run_spec(spec, shapes=False):
@@ -197,12 +199,10 @@ def run_spec(spec, shapes=False):
     if not tess.kept.any():
         return tess
     check_tessellation(tess)
-    # the hull between separate 3-D lattice blobs (alpha=None): a KNOWN order dependence
-    known_order = dim == 3 and kind == "blobs" and alpha is None
-    if not in_band(dim, amp) and not known_order:
+    if not in_band(amp):
         check_order_independence(points, backend, alpha, seed)
-        if shapes:
-            check_shape_functions(tess)
+    if shapes:
+        check_shape_functions(tess)
     return tess
 
 
@@ -234,9 +234,9 @@ def test_tessellation_invariants_10000(spec):
 
 
 @pytest.mark.slow
-@settings(max_examples=2000, **_SETTINGS)
+@settings(max_examples=10000, **_SETTINGS)
 @given(specs())
-def test_shape_function_invariants_2000(spec):
+def test_shape_function_invariants_10000(spec):
     run_spec(spec, shapes=True)
 
 
@@ -260,22 +260,18 @@ FIXED = [
     ((3, "lattice", 1, 3, 1e-8, "qhull", None), "6-node polyhedra with shape functions "
      "down to -1.35"),
     ((3, "layer", 1, 4, 1e-12, "qhull", None), "the kept elements depended on the input order"),
-]
-
-#: Failing examples found by the properties, kept as regression cases. They fail in the
-#: tessellation core (EDT merge of near-cospherical groups and flat simplices): each is
-#: expected to fail until the core is fixed (strict: a fix turns it into a failure here, to be
-#: moved to FIXED).
-KNOWN = [
-    ((3, "lattice", 9, 4, 1e-8, "qhull", None), "5- and 6-node polyhedra merged at jitter "
-     "1e-8 h: shape functions from -98 to 98, linear precision off by 130 h (the measure, "
-     "facet and order checks hold)"),
-    ((2, "clustered", 891, 7, 0.0, "qhull", None), "a quadrilateral merged within delta h in "
-     "a cluster (circumradius 0.5 h, one edge 0.006 h): N down to -0.016 at its quadrature "
-     "points, below the -delta of near-lattices (found by the slow run)"),
-    ((3, "blobs", 0, 2, 0.0, "qhull", None), "two separate exact lattices with alpha=None: "
-     "the slivers of the hull between them are left as elements of their own, which depend "
+    ((3, "lattice", 9, 4, 1e-8, "qhull", None), "5- and 6-node polyhedra (flat simplices joined "
+     "to a hull-face sliver of radius 1e8 h) at jitter 1e-8 h: shape functions from -98 to 98, "
+     "linear precision off by 130 h"),
+    ((2, "clustered", 891, 7, 0.0, "qhull", None), "a quadrilateral with a 0.006 h edge merged "
+     "within delta h of its circle: N down to -0.016 (the tolerance now scales with the "
+     "shortest edge)"),
+    ((3, "blobs", 0, 2, 0.0, "qhull", None), "two separate exact lattices with alpha=None: the "
+     "cospherical slivers of the hull between them were elements of their own, which depended "
      "on the input order"),
+    ((3, "blobs", 1792, 2, 1e-8, "qhull", None), "two hull-face slivers of radius 7e7 h grouped "
+     "because their (nearly planar) spheres agreed: linear precision off by 1.4e-4 h (found by "
+     "the slow run; a sliver's sphere must now be no larger than its longest edge to group)"),
 ]
 
 
@@ -291,9 +287,3 @@ def _all_checks(spec):
 @pytest.mark.parametrize("spec,what", FIXED, ids=[w.split(":")[0][:40] for _, w in FIXED])
 def test_fixed_failures_of_the_core(spec, what):
     _all_checks(spec)
-
-
-@pytest.mark.parametrize("spec,what", KNOWN, ids=[w.split(":")[0][:40] for _, w in KNOWN])
-def test_known_failures_of_the_core(spec, what):
-    with pytest.raises((AssertionError, ValueError)):
-        _all_checks(spec)

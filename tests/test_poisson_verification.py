@@ -58,10 +58,12 @@ def test_jittered_close_to_p1(results):
 
 def test_random_default_tolerance_no_worse_than_p1(results):
     # the main random columns use a tiny tolerance (plain Delaunay, = P1); the default
-    # one merges the groups within 1e-2 h of a sphere and is no less accurate
+    # one merges the groups within 1e-2 of a sphere (times h or the shortest edge) and is
+    # no less accurate
     for dim in (2, 3):
-        for r in _rows(results, dim, "random"):
-            assert r["default_delta_merged"] > 0
+        rows = _rows(results, dim, "random")
+        assert rows[-1]["default_delta_merged"] > 0
+        for r in rows:
             assert r["default_delta_l2"] <= r["p1_l2"] * (1 + 1e-3)
 
 

@@ -107,6 +107,49 @@ def test_merge_tolerance():
         assert Tessellation(p, **kw).n_elements == n
 
 
+def test_merge_tolerance_scales_with_the_shortest_edge():
+    # A quadrilateral on the unit circle with one edge of 0.01 h: its fourth node 1e-3 h
+    # off the circle is within delta h but not within delta times that edge (a node off
+    # the circle by e moves the Voronoi vertex of a short edge l by about e / l, and the
+    # Laplace functions dipped to -0.016 on such a quad): two triangles. On the circle:
+    # one element, with non-negative shape functions.
+    ang = np.array([0.0, 0.5 * np.pi, np.pi, np.pi + 0.01])
+    for off, n in ((1e-3, 2), (0.0, 1)):
+        p = np.c_[np.cos(ang), np.sin(ang)]
+        p[3] *= 1 + off
+        assert Tessellation(p, h=1.0).n_elements == n
+
+
+def test_hull_face_sliver_takes_no_flat_simplex():
+    # A 4x4x4 lattice jittered by 1e-8 h: Qhull leaves slivers of radius ~1e8 h in the
+    # nearly planar hull faces; flat simplices that joined them made 5-node "polyhedra"
+    # with Laplace functions from -98 to 98. Every merged element is a whole cube now.
+    p = lattice([0, 0, 0], [3, 3, 3], 1.0)
+    p = p + 1e-8 * np.random.default_rng(9).uniform(-1, 1, p.shape)
+    t = Tessellation(p)
+    merged = t.element_size > 4
+    assert set(t.element_size[merged].tolist()) == {8}
+    assert np.all(t.element_circumradius[merged] < 1.0)
+
+
+def test_cospherical_slivers_group_order_independently():
+    # Two exact 3x3x3 lattices 6 apart along the diagonal, no alpha-shape: Qhull cuts the
+    # cospherical node sets of the hull between them into slivers only. Slivers whose
+    # spheres agree group like robust simplices, so the elements do not depend on the
+    # input order (they did when each sliver was an element of its own).
+    g = lattice([0, 0, 0], [2, 2, 2], 1.0)
+    p = np.r_[g, g + 6.0]
+    perm = np.random.default_rng(0).permutation(len(p))
+    a, b = Tessellation(p), Tessellation(p[perm])
+
+    def elements(t, back):
+        return {frozenset(back[t.element_nodes(e)].tolist()) for e in range(t.n_elements)
+                if t.kept[e]}
+
+    assert elements(a, np.arange(len(p))) == elements(b, perm)
+    assert a.volume == pytest.approx(b.volume, rel=1e-12)
+
+
 def test_chained_group_is_left_unmerged(caplog):
     # Radii grow by 1e-6 around a 16-gon (h = 1.11, the median edge): each pair of
     # neighbouring triangles fits within delta = 3e-6 h, but the mean circle of the
