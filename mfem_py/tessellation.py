@@ -77,17 +77,23 @@ SLIVER_Q = 1e-2
 #: Largest reflex fold of a merged group's surface, relative to the distance from
 #: its node centroid to the facet's plane (see :func:`_bad_group_surfaces`).
 REFLEX = 0.02
-#: Default EDT merge tolerance (times h): a group's nodes lie within ``DELTA * h``
-#: of its sphere. Chosen from ``verification/edt_tolerance.py``: near-lattices
-#: whose jitter is below about DELTA / 10 merge into whole cells (3-D Poisson,
-#: n = 12: L2 error within 1.001x of the exact lattice's up to 1e-3 h jitter), and
-#: at every jitter up to 0.25 h the error is below the previous rule's (whose
-#: tolerance was 1e-9). 3e-2 did better at 1e-2 h jitter, but its merged
-#: quadrilaterals, far from cocircular, broke the Galerkin patch test by 1.7e-4
-#: (rational Laplace functions, inexact quadrature) on a 2-D cloud jittered by
-#: 0.25 h where 1e-2 merged none; 0.1 admits folds that break the Laplace
-#: evaluation.
+#: Default EDT merge tolerance (times h, or times a simplex's shortest edge where
+#: that is shorter): a group's nodes lie within it of its sphere. Chosen from
+#: ``verification/edt_tolerance.py`` (docs/edt.md): near-lattices whose jitter is
+#: below about DELTA / 10 merge into whole cells (3-D Poisson, n = 12: L2 error
+#: within 1.001x of the exact lattice's up to 1e-3 h jitter), at every jitter up to
+#: 0.25 h the error is below the previous rule's, and no other value tried does
+#: better at 1e-2 h; larger values merged quadrilaterals far from cocircular (a
+#: broken Galerkin patch test) and folds that break the Laplace evaluation.
 DELTA = 1e-2
+#: The merge tolerance is ``DELTA`` times the node spacing, or times ``EDGE_FACTOR``
+#: times a simplex's shortest edge ``l`` where that is smaller: a node off the sphere by
+#: ``e`` moves the Voronoi vertices next to a short edge by about ``e / l`` of the
+#: element's size, so the Laplace functions need ``e / l`` bounded (``<= EDGE_FACTOR *
+#: DELTA``). Measured on a 2-D quadrilateral with a 0.0057 h edge: ``e / l = 0.73`` gave
+#: ``N >= -0.016``, ``0.088`` gave ``N >= 0``; with the factor 10 no simplex of the
+#: Lobovsky tank at H/20 changes its group (an exact factor 1 did, and cost volume).
+EDGE_FACTOR = 10.0
 #: Node distance, relative to the node spacing ``h``, below which two nodes coincide.
 _ROUNDOFF = 1e-12
 
@@ -684,10 +690,8 @@ class Tessellation:
             # against the longest edge (with R, the a/40 dam-break front led by 0.380
             # instead of 0.338: needles next to the free surface counted as robust)
             self._sliver = ~self.flat & ~(vol > SLIVER_Q * (radius if d == 3 else lmax) ** d)
-        # the tolerance scales with the simplex's shortest edge where that is below the
-        # node spacing: a node off the sphere by e moves the Voronoi vertices next to an
-        # edge of length l by about e / l of the element size, so this bounds N_i >= -C delta
-        tol = self.delta * np.minimum(self._node_h[self.simplices].mean(axis=1), np.sqrt(lmin))
+        tol = self.delta * np.minimum(self._node_h[self.simplices].mean(axis=1),
+                                      EDGE_FACTOR * np.sqrt(lmin))
         self._tol = tol
 
     def _set_spacing(self, h, lmin, elen):

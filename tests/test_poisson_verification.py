@@ -58,7 +58,7 @@ def test_jittered_close_to_p1(results):
 
 def test_random_default_tolerance_no_worse_than_p1(results):
     # the main random columns use a tiny tolerance (plain Delaunay, = P1); the default
-    # one merges the groups within 1e-2 of a sphere (times h or the shortest edge) and is
+    # one merges the groups within 1e-2 h of a sphere (less next to short edges) and is
     # no less accurate
     for dim in (2, 3):
         rows = _rows(results, dim, "random")

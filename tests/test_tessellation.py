@@ -108,16 +108,21 @@ def test_merge_tolerance():
 
 
 def test_merge_tolerance_scales_with_the_shortest_edge():
-    # A quadrilateral on the unit circle with one edge of 0.01 h: its fourth node 1e-3 h
-    # off the circle is within delta h but not within delta times that edge (a node off
-    # the circle by e moves the Voronoi vertex of a short edge l by about e / l, and the
-    # Laplace functions dipped to -0.016 on such a quad): two triangles. On the circle:
-    # one element, with non-negative shape functions.
+    # A quadrilateral on the unit circle with one edge of 0.01 h: its fourth node 5e-3 h
+    # off the circle is within delta h but not within EDGE_FACTOR delta times that edge (a
+    # node off the circle by e moves the Voronoi vertex of a short edge l by about e / l,
+    # and the Laplace functions dipped to -0.016 on such a quad): two triangles. 5e-4 h
+    # off (e / l = 0.05) or on the circle: one element, its Laplace functions >= -delta.
+    from mfem_py import Assembler
+    from mfem_py.tessellation import DELTA, EDGE_FACTOR
     ang = np.array([0.0, 0.5 * np.pi, np.pi, np.pi + 0.01])
-    for off, n in ((1e-3, 2), (0.0, 1)):
+    assert 5e-4 <= EDGE_FACTOR * DELTA * 0.01 < 5e-3
+    for off, n in ((5e-3, 2), (5e-4, 1), (0.0, 1)):
         p = np.c_[np.cos(ang), np.sin(ang)]
         p[3] *= 1 + off
-        assert Tessellation(p, h=1.0).n_elements == n
+        t = Tessellation(p, h=1.0)
+        assert t.n_elements == n
+        assert min(b.phi.min() for b in Assembler(t).bases("M")) >= -DELTA
 
 
 def test_hull_face_sliver_takes_no_flat_simplex():
