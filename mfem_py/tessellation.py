@@ -90,10 +90,11 @@ DELTA = 1e-2
 #: times a simplex's shortest edge ``l`` where that is smaller: a node off the sphere by
 #: ``e`` moves the Voronoi vertices next to a short edge by about ``e / l`` of the
 #: element's size, so the Laplace functions need ``e / l`` bounded (``<= EDGE_FACTOR *
-#: DELTA``). Measured on a 2-D quadrilateral with a 0.0057 h edge: ``e / l = 0.73`` gave
-#: ``N >= -0.016``, ``0.088`` gave ``N >= 0``; with the factor 10 no simplex of the
-#: Lobovsky tank at H/20 changes its group (an exact factor 1 did, and cost volume).
-EDGE_FACTOR = 10.0
+#: DELTA``). Measured (docs/edt.md): 2-D quadrilaterals with a short edge reached
+#: ``N = -0.016`` at ``e / l = 0.73`` and ``-0.0375`` at ``0.091`` (a needle on a flat
+#: cap); on unit-circle quads ``-N <= 0.29 e / l``. With 3, no simplex of the Lobovsky
+#: tank at H/20 changes its group (with 1, groups changed and the run lost volume).
+EDGE_FACTOR = 3.0
 #: Node distance, relative to the node spacing ``h``, below which two nodes coincide.
 _ROUNDOFF = 1e-12
 

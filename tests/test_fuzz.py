@@ -272,6 +272,9 @@ FIXED = [
     ((3, "blobs", 1792, 2, 1e-8, "qhull", None), "two hull-face slivers of radius 7e7 h grouped "
      "because their (nearly planar) spheres agreed: linear precision off by 1.4e-4 h (found by "
      "the slow run; a sliver's sphere must now be no larger than its longest edge to group)"),
+    ((2, "clustered", 12413, 5, 0.0, "qhull", None), "a needle (0.065 h edge) joined a flat "
+     "cap triangle of circumradius 5.6 h, its node 0.0059 h off the circle (e / l = 0.091): "
+     "N down to -0.0375 (found by the slow run with a short-edge factor of 10; 3 now)"),
 ]
 
 

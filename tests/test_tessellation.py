@@ -111,13 +111,13 @@ def test_merge_tolerance_scales_with_the_shortest_edge():
     # A quadrilateral on the unit circle with one edge of 0.01 h: its fourth node 5e-3 h
     # off the circle is within delta h but not within EDGE_FACTOR delta times that edge (a
     # node off the circle by e moves the Voronoi vertex of a short edge l by about e / l,
-    # and the Laplace functions dipped to -0.016 on such a quad): two triangles. 5e-4 h
-    # off (e / l = 0.05) or on the circle: one element, its Laplace functions >= -delta.
+    # and the Laplace functions dipped to -0.016 on such a quad): two triangles. 2e-4 h
+    # off (e / l = 0.02) or on the circle: one element, its Laplace functions >= -delta.
     from mfem_py import Assembler
     from mfem_py.tessellation import DELTA, EDGE_FACTOR
     ang = np.array([0.0, 0.5 * np.pi, np.pi, np.pi + 0.01])
-    assert 5e-4 <= EDGE_FACTOR * DELTA * 0.01 < 5e-3
-    for off, n in ((5e-3, 2), (5e-4, 1), (0.0, 1)):
+    assert 2e-4 <= EDGE_FACTOR * DELTA * 0.01 < 5e-3
+    for off, n in ((5e-3, 2), (2e-4, 1), (0.0, 1)):
         p = np.c_[np.cos(ang), np.sin(ang)]
         p[3] *= 1 + off
         t = Tessellation(p, h=1.0)
