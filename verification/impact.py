@@ -313,14 +313,13 @@ def main(argv=None):
         T_end = case.t_end * case.probes[0].factor
         results[name] = run_one(case, method, [t for t in snaps if t <= T_end], **opts)
         logger.info("%s: %s", name, results[name]["summary"])
-        # the tables after every run: an interrupted sweep keeps the rows it has
+        # tables and plots after every run: an interrupted sweep keeps what it has
         atomic_write_text(out / "impact.md", markdown(results))
         write_json(out / "impact.json", {k: r["summary"] for k, r in results.items()})
-    plots({k: r for k, r in results.items() if k not in REMEDIES}, out)
-    for name, r in results.items():
-        if r["snapshots"]:
+        plots({k: r for k, r in results.items() if k not in REMEDIES}, out)
+        if results[name]["snapshots"]:
             tag = name.split(", ")[-1].replace("/", "")
-            plot_snapshots(r, out / f"impact_snapshots_{tag}.png")
+            plot_snapshots(results[name], out / f"impact_snapshots_{tag}.png")
     logger.info("written %s", out / "impact.md")
     return results
 
