@@ -865,7 +865,8 @@ class Tessellation:
         1. :func:`_core_groups`: robust simplices that fit each other's spheres;
         2. :func:`_attach`: robust simplices left alone join a core group of
            several, then slivers and flat simplices join any group, and link
-           two whose spheres agree; left-over slivers are elements of their own;
+           two whose spheres agree; left-over slivers group where their spheres
+           agree (:func:`_sliver_groups`), else are elements of their own;
         3. :meth:`_split_bad_groups`, :meth:`_leftover_flats`.
         """
         S, d1 = self.simplices.shape

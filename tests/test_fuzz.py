@@ -191,15 +191,18 @@ def check_shape_functions(tess):
     assert abs(measure - tess.volume) <= 1e-12 * max(tess.volume, 1.0) + skipped
 
 
-def run_spec(spec, shapes=False):
-    """Tessellate the cloud of ``spec`` and check it (and its shape functions)."""
+def run_spec(spec, shapes=False, order=None):
+    """Tessellate the cloud of ``spec`` and check it (and its shape functions); the order
+    check runs when ``order`` says so (default: outside the threshold band)."""
     dim, kind, seed, size, amp, backend, alpha = spec
     points = cloud(dim, kind, seed, size, amp)
     tess = _tessellate(points, backend, alpha)
     if not tess.kept.any():
         return tess
     check_tessellation(tess)
-    if not in_band(amp):
+    if order is None:
+        order = not in_band(amp)
+    if order:
         check_order_independence(points, backend, alpha, seed)
     if shapes:
         check_shape_functions(tess)
@@ -227,17 +230,11 @@ def test_shape_function_invariants(spec):
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("shapes", [False, True], ids=["tessellation", "shape_functions"])
 @settings(max_examples=10000, **_SETTINGS)
 @given(specs())
-def test_tessellation_invariants_10000(spec):
-    run_spec(spec)
-
-
-@pytest.mark.slow
-@settings(max_examples=10000, **_SETTINGS)
-@given(specs())
-def test_shape_function_invariants_10000(spec):
-    run_spec(spec, shapes=True)
+def test_invariants_10000(shapes, spec):
+    run_spec(spec, shapes=shapes)
 
 
 @pytest.mark.parametrize("dim", [2, 3])
@@ -250,8 +247,8 @@ def test_every_kind_of_cloud_once(dim, kind):
     assert tess.kept.any()
 
 
-#: Failing examples found by the properties and fixed by the node-to-sphere EDT grouping: every
-#: check holds on them now.
+#: Failing examples found by the properties and fixed in the EDT (docs/edt.md §2, docs/reliability.md):
+#: every check holds on them now.
 FIXED = [
     ((2, "lattice", 0, 4, 1e-9, "qhull", None), "a quad merged within delta: Laplace "
      "shape functions from -3.9 to 7.4"),
@@ -278,15 +275,6 @@ FIXED = [
 ]
 
 
-def _all_checks(spec):
-    dim, kind, seed, size, amp, backend, alpha = spec
-    points = cloud(dim, kind, seed, size, amp)
-    tess = _tessellate(points, backend, alpha)
-    check_tessellation(tess)
-    check_order_independence(points, backend, alpha, seed)
-    check_shape_functions(tess)
-
-
 @pytest.mark.parametrize("spec,what", FIXED, ids=[w.split(":")[0][:40] for _, w in FIXED])
 def test_fixed_failures_of_the_core(spec, what):
-    _all_checks(spec)
+    assert run_spec(spec, shapes=True, order=True).kept.any()
