@@ -13,7 +13,11 @@ Every step of :class:`FlowSolver`:
    ``p = 0`` on the free surface (:func:`stabilized_pressure_matrix`), by the
    pressure solver (:mod:`mfem_py.solvers`);
 6. explicit correction ``vⁿ⁺¹ = v* − (Δt/ρ) G (pⁿ⁺¹ − θ pⁿ) / M_L``;
-7. move the fluid nodes ``xⁿ⁺¹ = xⁿ + Δt vⁿ⁺¹`` (wall nodes are fixed).
+7. move the fluid nodes ``xⁿ⁺¹ = xⁿ + Δt vⁿ⁺¹`` (wall nodes are fixed), with
+   the volume correction;
+8. node management: insertion into large elements, particle shifting, the
+   walls' keep-out, and last the merge of fluid pairs closer than
+   ``merge_gamma h``, so that the cloud a step ends with has no close pairs.
 
 ``p = 0`` is imposed on the free-surface nodes and on the wall nodes where
 the free surface meets a wall (:meth:`~mfem_py.Tessellation.contact_nodes`):

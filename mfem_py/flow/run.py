@@ -90,11 +90,10 @@ class MFEMSimulation(Simulation):
     def _dissipate(self, rec):
         """Add the step's viscous dissipation (on its tessellation, end-of-step velocities)."""
         mu = self.case.fluid.viscosity
-        tess, s = self.solver.tessellation, self.solver.state
-        n0 = len(tess.points)
-        if mu > 0 and rec.removed == 0 and len(s.x) >= n0:  # node i of tess is node i of s
+        tess, v = self.solver.tessellation, self.solver.end_velocity
+        if mu > 0 and v is not None:
             ks = tess.simplices[tess.kept_simplices]
-            self.dissipated += rec.dt * viscous_dissipation_rate(tess.points, ks, s.v[:n0], mu)
+            self.dissipated += rec.dt * viscous_dissipation_rate(tess.points, ks, v, mu)
 
     def fluid_points(self, density=None):
         """Fluid node positions (one fluid: ``density`` selects all or none)."""

@@ -100,13 +100,14 @@ class _Step:
 class FlowSolver:
     """Fractional-step MFEM solver for free-surface flow.
 
-    Every step runs the phases :meth:`_tessellate` (node merge and removal,
-    re-tessellation, insertion sites), :meth:`_assemble` (``K``, ``M_L``,
-    ``G``), :meth:`_boundary_conditions` (pressure-Dirichlet set, wall
-    averages), then the predictor (:func:`viscous_predictor`), the pressure
-    Poisson solve and the correction, retried with half the step while an
-    element would invert, and :meth:`_move`, :meth:`_manage_nodes`,
-    :meth:`_record`. See :mod:`mfem_py.flow` for the scheme.
+    Every step runs the phases :meth:`_tessellate` (re-tessellation with
+    coincident nodes merged, insertion sites), :meth:`_assemble` (``K``,
+    ``M_L``, ``G``), :meth:`_boundary_conditions` (pressure-Dirichlet set,
+    wall averages), then the predictor (:func:`viscous_predictor`), the
+    pressure Poisson solve and the correction, retried with half the step
+    while an element would invert, and :meth:`_move`, :meth:`_manage_nodes`
+    (insertion, shifting, keep-out), :meth:`_thin_out` (close pairs merged)
+    and :meth:`_record`. See :mod:`mfem_py.flow` for the scheme.
 
     Parameters
     ----------
@@ -176,6 +177,9 @@ class FlowSolver:
         self.volume0 = None
         #: The last step's tessellation (of its start-of-step positions).
         self.tessellation = None
+        #: End-of-step velocities of the nodes of :attr:`tessellation`, before the
+        #: thin-out (None when a node left the domain in that step).
+        self.end_velocity = None
         self.history = []
         self.counters = FlowCounters()
         self.timings = dict.fromkeys(TIMING_KEYS, 0.0)
@@ -276,9 +280,10 @@ class FlowSolver:
         return self.tessellate(validate=False), merged
 
     def _thin_out(self):
-        """Phase 0: merge fluid pairs closer than ``merge_gamma h``, remove fluid nodes
+        """Phase 8c: merge fluid pairs closer than ``merge_gamma h``, remove fluid nodes
         closer than ``wall_gamma h`` to a wall; mass and momentum go to the nodes that
-        stay (:mod:`mfem_py.flow.nodes`)."""
+        stay (:mod:`mfem_py.flow.nodes`). It runs last, so that the cloud a step ends
+        with (the one written, measured and tessellated next) has no such pairs."""
         c, s = self.config, self.state
         drop = np.zeros(len(s.ids), bool)
         if c.merge_gamma:
@@ -563,7 +568,8 @@ class FlowSolver:
         if self.state.mass is None:  # no set_initial_pressure: masses of the first state
             tess, merged = self._tessellate_merged()
             self._init_masses(tess)
-        self._thin_out()
+        if self.step_count == 0:  # the first cloud as given; later ones are thinned at step end
+            self._thin_out()
         step = self._tessellate()
         step.merged += merged
         t1 = time.perf_counter()
@@ -576,6 +582,9 @@ class FlowSolver:
         mass = self.state.mass.copy()  # the step's nodes, before insertion takes from them
         self._move(step, v_new, p_new, disp)
         removed, corrected = self._manage_nodes(step, dt, disp)
+        n0 = len(step.tess.points)
+        self.end_velocity = self.state.v[:n0].copy() if removed == 0 else None
+        self._thin_out()
         k = self.counters
         k.removed += removed
         k.wall_corrections += corrected
