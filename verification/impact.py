@@ -27,7 +27,7 @@ spacing too.
 
 Usage::
 
-    python verification/impact.py [--quick] [--remedies] [--levels 20 30 45] [--ko 20 40]
+    python verification/impact.py [--quick] [--remedies] [--levels 20 30 45] [--ko 20 40] [--before 20]
                                   [--sph] [--out DIR]
 
 Writes ``impact.md``, ``impact.json``, ``impact.png`` and snapshots into ``--out``.
@@ -143,6 +143,12 @@ def summarize(a, res, H0):
         out["halved_pct"] = float(100 * np.mean(a["halvings"] > 0))
         out["energy_max_rel"] = float(E.max() / E0 - 1)
         out["remainder_max_rel"] = float((E + a["dissipation"]).max() / E0 - 1)
+    if "correction_energy" in a:  # the position-only operations' share of the budget
+        j = int(np.argmax(E))
+        out["energy_at_max"] = {"T": float(a["T"][j]), "correction": float(
+            a["correction_energy"][j] / E0), "management": float(a["management_energy"][j] / E0)}
+        out["correction_energy_end_rel"] = float(a["correction_energy"][-1] / E0)
+        out["management_energy_end_rel"] = float(a["management_energy"][-1] / E0)
     return out
 
 
@@ -233,6 +239,11 @@ def plots(results, out):
             ax[2, 0].plot(a["T"], E / E[0], lw=0.8, label=f"KE+PE {lab}")
             ax[2, 0].plot(a["T"], (E + a["dissipation"]) / E[0], lw=0.8, ls="--",
                           label=f"+ viscous dissipation {lab}")
+            if "correction_energy" in a:
+                ax[2, 0].plot(a["T"], 1 + a["correction_energy"] / E[0], lw=0.6, ls="-.",
+                              label=f"1 + PE added by the volume correction {lab}")
+                ax[2, 0].plot(a["T"], 1 + a["management_energy"] / E[0], lw=0.6, ls=":",
+                              label=f"1 + node management's KE+PE {lab}")
         ax[2, 1].plot(a["T"], 100 * (a["n_fluid"] / a["n_fluid"][0] - 1), lw=0.8, label=lab)
     for axx, title in ((ax[0, 0], "sensor 1, p / ρgH"), (ax[0, 1], "water level / H"),
                        (ax[1, 0], "ΔV % (domain + isolated m/ρ)"),
@@ -286,7 +297,8 @@ def _runs(args):
         runs[f"SPH fixed walls, H/{args.levels[0]}"] = (lobovsky(args.levels[0], T_end=6.0),
                                                        "sph", {"sample_dt": 1e-3})
     for n in ([] if args.quick else args.ko):
-        runs[f"none, K&O a/{n}"] = (dam_break(n, T_end=12.0), "mfem", OFF)
+        if n in args.before:
+            runs[f"none, K&O a/{n}"] = (dam_break(n, T_end=12.0), "mfem", OFF)
         runs[f"MFEM, K&O a/{n}"] = (dam_break(n, T_end=12.0), "mfem", {})
     return runs
 
@@ -299,6 +311,8 @@ def main(argv=None):
                     help="Lobovský resolutions H/n (none: skip)")
     ap.add_argument("--ko", type=int, nargs="*", default=[20, 40],
                     help="Koshizuka & Oka resolutions a/n (none: skip)")
+    ap.add_argument("--before", type=int, nargs="*", default=[20],
+                    help="K&O resolutions that also run the scheme before (all remedies off)")
     ap.add_argument("--sph", action="store_true", help="SPH at the first Lobovský resolution")
     ap.add_argument("--out", default=str(Path(__file__).parent / "results"))
     args = ap.parse_args(argv)

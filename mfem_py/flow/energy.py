@@ -16,7 +16,11 @@ y_floor)``, and the viscous dissipation rate ``Φ = ∫ 2 μ ε:ε`` over the
 kept simplices (``ε`` the symmetric velocity gradient of the piecewise-linear
 interpolant on each simplex), integrated in time with the step's ``Δt``.
 The budget's remainder ``KE + PE + ∫Φ dt - E₀`` is the energy the scheme
-creates (> 0) or destroys (< 0) beyond viscosity.
+creates (> 0) or destroys (< 0) beyond viscosity. Two parts of it are
+recorded apart because they move nodes without a force doing the work: the
+PE the volume correction adds (its displacement leaves velocities as they
+are) and the KE + PE change of node management (insertion, shifting,
+keep-out, merges); the rest is the time integration's.
 """
 from __future__ import annotations
 

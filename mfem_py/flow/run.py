@@ -47,6 +47,8 @@ class MFEMSimulation(Simulation):
         self.spacing = case.h
         self.cell_offset = 0.0
         self.dissipated = 0.0
+        self.correction_energy = 0.0
+        self.management_energy = 0.0
 
     def advance(self, t_end):
         """One step towards ``t_end``; returns the step's row (every step is recorded).
@@ -55,6 +57,9 @@ class MFEMSimulation(Simulation):
         nodes' ``m/ρ`` (``domain_volume`` and ``isolated_volume`` apart);
         energies use the nodes' masses, ``potential_energy`` from ``y = 0``;
         ``dissipation`` is the viscous ``∫ 2μ ε:ε`` integrated in time;
+        ``correction_energy`` the PE the volume correction has added and
+        ``management_energy`` the KE + PE node management has changed, both
+        summed over the steps so far;
         ``nn_min``, ``nn_p1`` the smallest and 1st-percentile distance of a
         fluid node to its nearest fluid neighbour, ``wall_min`` to a wall, in ``h``.
         """
@@ -63,13 +68,16 @@ class MFEMSimulation(Simulation):
         k, s = sol.counters, sol.state
         V = rec.volume + rec.isolated_volume
         self._dissipate(rec)
+        self.correction_energy += rec.correction_energy
+        self.management_energy += rec.management_energy
         nn = nearest_neighbour_distance(s.x, s.fluid) / self.spacing
         wall = sol.walls.distance(s.x[s.fluid])[0] / self.spacing
         return {"dt": rec.dt, "volume": V, "volume_change_pct": 100 * (V / self.V0 - 1),
                 "domain_volume": rec.volume, "isolated_volume": rec.isolated_volume,
                 "mass_change_pct": 100 * (rec.fluid_mass / self.M0 - 1),
                 "kinetic_energy": rec.kinetic_energy, "potential_energy": rec.potential_energy,
-                "dissipation": self.dissipated, "max_speed": rec.max_speed,
+                "dissipation": self.dissipated, "correction_energy": self.correction_energy,
+                "management_energy": self.management_energy, "max_speed": rec.max_speed,
                 "n_fluid": rec.n_fluid, "nn_min": float(nn.min(initial=np.inf)),
                 "nn_p1": float(np.percentile(nn, 1)) if nn.size else float("nan"),
                 "wall_min": float(wall.min(initial=np.inf)),
@@ -80,12 +88,16 @@ class MFEMSimulation(Simulation):
         """The solver's state, the reference volume, mass and energy, and the dissipation
         integrated so far (see :meth:`FlowSolver.state_dict`)."""
         return {"solver": self.solver.state_dict(), "V0": self.V0, "M0": self.M0,
-                "E0": self.E0, "dissipated": self.dissipated}
+                "E0": self.E0, "dissipated": self.dissipated,
+                "correction_energy": self.correction_energy,
+                "management_energy": self.management_energy}
 
     def load_state_dict(self, state):
         self.solver.load_state_dict(state["solver"])
         self.V0, self.M0 = float(state["V0"]), float(state["M0"])
         self.E0, self.dissipated = float(state["E0"]), float(state["dissipated"])
+        self.correction_energy = float(state["correction_energy"])
+        self.management_energy = float(state["management_energy"])
 
     def _dissipate(self, rec):
         """Add the step's viscous dissipation (on its tessellation, end-of-step velocities)."""

@@ -13,7 +13,7 @@ from ..tessellation import Tessellation, delaunay_backend
 from ..walls import Walls
 from . import boundary, nodes
 from .config import FlowConfig, FluidProperties
-from .energy import initial_node_masses
+from .energy import initial_node_masses, mechanical_energy
 from .operators import floating_pins, initial_pressure, stabilized_pressure_matrix, \
     viscous_predictor
 from .state import ParticleState
@@ -63,6 +63,10 @@ class StepRecord:
     n_isolated: int
     isolated_volume: float = 0.0   #: the isolated fluid nodes' m/ρ
     fluid_mass: float = 0.0        #: total mass of the fluid nodes
+    #: PE that the volume correction's displacement adds (J; its velocity is unchanged)
+    correction_energy: float = 0.0
+    #: KE + PE change by node management (insertion, shifting, keep-out, merges; J)
+    management_energy: float = 0.0
 
 
 @dataclass
@@ -95,6 +99,7 @@ class _Step:
     p_film: np.ndarray = None
     averager: object = None
     shear: object = None
+    energies: tuple = (0.0, 0.0)
 
 
 class FlowSolver:
@@ -536,6 +541,11 @@ class FlowSolver:
             self.state = s.subset(~out)
         return removed, corrected
 
+    def _energy(self):
+        """KE + PE of the fluid nodes now, with their masses (J)."""
+        s = self.state
+        return float(sum(mechanical_energy(s.mass, s.x, s.v, self._gravity)))
+
     def _record(self, step, dt, v_new, disp, info, halvings, removed, mass):
         """Phase 9: the step's diagnostics; energies with the nodes' masses, ``PE`` from
         ``y = 0`` along the upward direction."""
@@ -553,7 +563,8 @@ class FlowSolver:
             removed=removed, merged=step.merged, n_free_surface=int(step.tess.free_surface.sum()),
             n_isolated=int(iso.sum()),
             isolated_volume=float(np.sum(mass[iso])) / self.fluid.density,
-            fluid_mass=float(np.sum(s.mass)))
+            fluid_mass=float(np.sum(s.mass)), correction_energy=step.energies[0],
+            management_energy=step.energies[1])
         self.history.append(rec)
         return rec
 
@@ -577,14 +588,19 @@ class FlowSolver:
         t2 = time.perf_counter()
         self._boundary_conditions(step)
         dt, v_new, p_new, disp, info, halvings = self._solve_step(step, dt)
-        if self.config.volume_correction:
-            disp = disp + self._volume_correction(step, disp)
         mass = self.state.mass.copy()  # the step's nodes, before insertion takes from them
+        correction_energy = 0.0
+        if self.config.volume_correction:
+            dx = self._volume_correction(step, disp)
+            correction_energy = -float(np.sum(mass * (dx @ self._gravity)))
+            disp = disp + dx
         self._move(step, v_new, p_new, disp)
+        e_moved = self._energy()
         removed, corrected = self._manage_nodes(step, dt, disp)
         n0 = len(step.tess.points)
         self.end_velocity = self.state.v[:n0].copy() if removed == 0 else None
         self._thin_out()
+        step.energies = (correction_energy, self._energy() - e_moved)
         k = self.counters
         k.removed += removed
         k.wall_corrections += corrected
