@@ -288,6 +288,74 @@ def test_node_removal_merges_close_fluid_pairs_and_drops_fluid_next_to_walls():
     assert s.mass[k] == pytest.approx(ma + mb)
 
 
+def test_every_step_ends_without_close_fluid_pairs():
+    # the close-pair merge runs last, so the cloud a step ends with (recorded,
+    # written, tessellated next) has no fluid pair closer than merge_gamma h,
+    # also through the dam break's impact on the far wall
+    from scipy.spatial import cKDTree
+    a = 0.146
+    h = a / 10
+    state, walls = dam_break_state(h)
+    sol = FlowSolver(state, FluidProperties(), h, walls=walls)
+    sol.set_initial_pressure()
+    closest = []
+
+    def cb(solver, rec):
+        x = solver.state.x[solver.state.fluid]
+        closest.append(cKDTree(x).query(x, k=2)[0][:, 1].min() / h)
+
+    sol.run(3.0 / np.sqrt(2 * G / a), callback=cb)
+    assert sol.counters.node_removals > 0          # the merge has fired
+    assert min(closest) >= sol.config.merge_gamma
+
+
+_MANAGEMENT_OFF = {"insert_omega": None, "shift": None, "merge_gamma": None}
+_CORRECTION_OFF = {"volume_correction": None, "volume_relax": None}
+
+
+@pytest.mark.parametrize("part", ["correction_energy", "management_energy"])
+def test_energy_budget_parts_are_what_the_position_operations_add(part):
+    # One step from the same state twice, once without the operation (the
+    # volume correction, or node management: insertion, shifting, merges);
+    # the end states' energies differ by exactly the part the full step records.
+    import dataclasses
+    from mfem_py.flow.energy import mechanical_energy
+    a = 0.146
+    h = a / 8
+    state, walls = dam_break_state(h)
+    sol = FlowSolver(state, FluidProperties(), h, walls=walls)
+    sol.set_initial_pressure()
+    for _ in range(60):
+        sol.step(2e-3)
+    base = {} if part == "management_energy" else _MANAGEMENT_OFF
+    off = _MANAGEMENT_OFF if part == "management_energy" else {**_MANAGEMENT_OFF,
+                                                               **_CORRECTION_OFF}
+    recs = []
+    for opts in (base, off):
+        twin = FlowSolver(dam_break_state(h)[0], FluidProperties(), h, walls=walls)
+        twin.load_state_dict(sol.state_dict())
+        object.__setattr__(twin, "config", dataclasses.replace(twin.config, **opts))
+        recs.append(twin.step(2e-3))
+        s = twin.state
+        E = sum(mechanical_energy(s.mass, s.x, s.v, np.array([0.0, -G])))
+        assert recs[-1].kinetic_energy + recs[-1].potential_energy == pytest.approx(E, rel=1e-14)
+    full, without = recs
+    assert getattr(without, part) == 0.0 and abs(getattr(full, part)) > 0
+    E_full = full.kinetic_energy + full.potential_energy
+    dE = E_full - (without.kinetic_energy + without.potential_energy)
+    assert dE == pytest.approx(getattr(full, part), rel=1e-9, abs=1e-13 * E_full)
+
+
+def test_energy_budget_parts_vanish_at_rest():
+    H, h = 0.1, 0.01
+    state, walls = _tank(h, H)
+    sol = FlowSolver(state, FluidProperties(), h, walls=walls)
+    sol.set_initial_pressure()
+    E0 = float(np.sum(sol.state.mass * sol.state.x[:, 1]) * G)
+    recs = [sol.step() for _ in range(20)]
+    assert max(abs(r.correction_energy) + abs(r.management_energy) for r in recs) < 1e-12 * E0
+
+
 def test_viscous_predictor_is_explicit_for_small_diffusion_numbers_and_bounded_on_slivers():
     from mfem_py.assembly import Assembler
     from mfem_py.flow import viscous_predictor

@@ -114,7 +114,7 @@ class FlowConfig:
         Look for insertion sites every this many steps (>= 1).
     merge_gamma : float or None
         Merge fluid pairs closer than ``merge_gamma * h`` into one node (mass,
-        momentum and mass centre conserved), at the start of each step.
+        momentum and mass centre conserved), at the end of each step.
     wall_gamma : float or None
         Remove fluid nodes closer than ``wall_gamma * h`` to a wall, their mass
         and momentum given to their fluid neighbours.

@@ -546,19 +546,20 @@ class FlowSolver:
         s = self.state
         return float(sum(mechanical_energy(s.mass, s.x, s.v, self._gravity)))
 
-    def _record(self, step, dt, v_new, disp, info, halvings, removed, mass):
-        """Phase 9: the step's diagnostics; energies with the nodes' masses, ``PE`` from
-        ``y = 0`` along the upward direction."""
+    def _record(self, step, dt, info, halvings, removed, mass):
+        """Phase 9: the step's diagnostics. Energies and the largest speed are those of
+        the state the step ends with (after node management), energies with the
+        nodes' masses and ``PE`` from ``y = 0`` along the upward direction; the
+        isolated volume is that of the step's own nodes (``mass``, before insertion)."""
         fluid = step.tess.is_wall == 0
-        x_new = step.tess.points + disp
         s = self.state
         iso = fluid & ~step.active
+        ke, pe = mechanical_energy(s.mass, s.x, s.v, self._gravity)
         rec = StepRecord(
             step=self.step_count, t=self.t, dt=dt, n_nodes=len(s.ids),
             n_fluid=int(s.fluid.sum()), volume=step.tess.volume,
-            kinetic_energy=float(0.5 * np.sum(mass * np.sum(v_new ** 2, axis=1))),
-            potential_energy=float(-np.sum(mass * (x_new @ self._gravity))),
-            max_speed=float(np.max(np.linalg.norm(v_new[fluid], axis=1), initial=0.0)),
+            kinetic_energy=ke, potential_energy=pe,
+            max_speed=float(np.max(np.linalg.norm(s.v[s.fluid], axis=1), initial=0.0)),
             cg_iterations=info.iterations, cg_residual=info.residual, halvings=halvings,
             removed=removed, merged=step.merged, n_free_surface=int(step.tess.free_surface.sum()),
             n_isolated=int(iso.sum()),
@@ -609,7 +610,7 @@ class FlowSolver:
         self.t += dt
         self.step_count += 1
         self.tessellation = step.tess
-        rec = self._record(step, dt, v_new, disp, info, halvings, removed, mass)
+        rec = self._record(step, dt, info, halvings, removed, mass)
         total = time.perf_counter() - tw
         tm = self.timings
         tm["tessellation"] += t1 - t0 - step.node_time
