@@ -356,6 +356,32 @@ def test_energy_budget_parts_vanish_at_rest():
     assert max(abs(r.correction_energy) + abs(r.management_energy) for r in recs) < 1e-12 * E0
 
 
+def test_dense_interior_node_is_merged_at_the_end_of_the_step():
+    # a node near the centre of an interior lattice square has lumped measure
+    # ~h^2/3 < 0.5 h^2: with dense_beta = 0.5 it joins its nearest neighbour
+    # (mass and momentum kept); without, the cloud keeps it
+    H, h = 0.1, 0.01
+    state, walls = _tank(h, H)
+    fl = np.flatnonzero(state.fluid)
+    x = state.x
+    a = fl[np.argmin(np.linalg.norm(x[fl] - (0.1, 0.05), axis=1))]
+    extra = x[a] + (0.45 * h, 0.52 * h)
+    nearest = np.argmin(np.linalg.norm(x - extra, axis=1))
+    counts = []
+    for beta in (None, 0.5):
+        st = ParticleState.from_points(np.vstack([x, extra]), np.r_[state.is_wall, False],
+                                       np.vstack([state.wall_normal, [0.0, 0.0]]))
+        sol = FlowSolver(st, FluidProperties(), h, walls=walls, dense_beta=beta)
+        sol.set_initial_pressure()
+        m0 = sol.state.mass.sum()
+        sol.step(1e-3)
+        s = sol.state
+        assert s.mass.sum() == pytest.approx(m0, rel=1e-14)
+        counts.append(int(s.fluid.sum()))
+    assert counts[1] == counts[0] - 1
+    assert st.ids[nearest] in s.ids and st.ids[-1] not in s.ids   # merged into its nearest
+
+
 def test_viscous_predictor_is_explicit_for_small_diffusion_numbers_and_bounded_on_slivers():
     from mfem_py.assembly import Assembler
     from mfem_py.flow import viscous_predictor

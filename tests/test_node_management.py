@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from mfem_py.flow.nodes import (insertion_masses, merge_close_pairs, mutual_close_pairs,
-                                remove_near_walls)
+from mfem_py.flow.nodes import (insertion_masses, merge_close_pairs, merge_dense,
+                                mutual_close_pairs, remove_near_walls)
 from mfem_py.flow.shifting import local_spacing, shift_displacement
 from mfem_py.walls import tank
 from mfem_py.walls.keepout import keep_out, segment_frames
@@ -28,6 +28,36 @@ def test_merge_conserves_mass_momentum_and_centre():
     np.testing.assert_allclose((m2[keep, None] * v2[keep]).sum(0), (m[:, None] * v).sum(0))
     np.testing.assert_allclose((m2[keep, None] * x2[keep]).sum(0), (m[:, None] * x).sum(0))
     assert drop.sum() == 2 and not drop[3]
+
+
+def test_dense_nodes_merge_with_their_nearest_neighbour_once_per_pass():
+    # nodes 0 and 2 are dense; both have node 1 as nearest: the shorter pair (2, 1)
+    # goes first, node 0 merges in the next pass with its nearest live node, 2
+    x = np.array([[0.0, 0.0], [0.3, 0.0], [0.55, 0.0], [0.9, 0.0], [5.0, 5.0], [5.1, 5.0]])
+    v = np.array([[1.0, 0.0], [0.0, 1.0], [3.0, 0.0], [0.0, 2.0], [0.0, 0.0], [0.0, 0.0]])
+    m = np.array([1.0, 2.0, 3.0, 1.0, 1.0, 0.0])
+    fluid = np.array([True, True, True, True, True, False])
+    dense = np.array([True, False, True, False, False, False])
+    x2, v2, p2, m2, drop = merge_dense(x, v, np.arange(6.0), m, fluid, dense, passes=1)
+    np.testing.assert_array_equal(drop, [False, False, True, False, False, False])
+    assert m2[1] == 5.0
+    x2, v2, p2, m2, drop = merge_dense(x, v, np.arange(6.0), m, fluid, dense, passes=2)
+    np.testing.assert_array_equal(drop, [False, True, True, False, False, False])
+    assert m2[0] == 6.0
+    x2, v2, p2, m2, drop = merge_dense(x, v, np.arange(6.0), m, fluid,
+                                       np.array([True, False, False, False, False, False]))
+    np.testing.assert_array_equal(drop, [False, True, False, False, False, False])
+    np.testing.assert_allclose(x2[0], (1.0 * x[0] + 2.0 * x[1]) / 3.0)
+    np.testing.assert_allclose(v2[0], (1.0 * v[0] + 2.0 * v[1]) / 3.0)
+    assert m2[0] == 3.0 and p2[0] == pytest.approx(2.0 / 3.0)
+    keep = ~drop
+    assert m2[keep].sum() == pytest.approx(m.sum())
+    np.testing.assert_allclose((m2[keep, None] * v2[keep]).sum(0), (m[:, None] * v).sum(0))
+    np.testing.assert_allclose((m2[keep, None] * x2[keep]).sum(0), (m[:, None] * x).sum(0))
+    # the wall node (not fluid) is never a partner: node 4's nearest fluid node is 3
+    x2, v2, p2, m2, drop = merge_dense(x, v, np.zeros(6), m, fluid,
+                                       np.array([False, False, False, False, True, False]))
+    assert drop[4] and not drop[5] and m2[3] == 2.0
 
 
 def test_wall_removal_gives_mass_to_neighbours():

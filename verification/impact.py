@@ -27,8 +27,8 @@ spacing too.
 
 Usage::
 
-    python verification/impact.py [--quick] [--remedies] [--levels 20 30 45] [--ko 20 40] [--before 20]
-                                  [--sph] [--out DIR]
+    python verification/impact.py [--quick] [--remedies] [--levels 20 30 45] [--ko 20 40]
+                                  [--before 20] [--sph] [--out DIR] [--tables-from JSON]
 
 Writes ``impact.md``, ``impact.json``, ``impact.png`` and snapshots into ``--out``.
 """
@@ -70,6 +70,7 @@ REMEDIES = {
         "volume_correction": 1.0},
     "default: the above + volume relaxation 0.1": {},
     "default + log-law wall function (wall='wallfunction')": {"wall": "wallfunction"},
+    "default + dense-node merge (dense_beta 0.5)": {"dense_beta": 0.5},
 }
 
 #: Remedy options that belong to the case (its walls' condition), not to the flow solver.
@@ -205,7 +206,25 @@ def markdown(results):
                      + " | ".join(f"{m:.2f}" for m in s["sensor_medians"])
                      + f" | {s.get('rms_H1', float('nan')):.3f} | "
                        f"{s.get('rms_H3', float('nan')):.3f} | {s['pressure_noise']:.3f} |")
+    L += _energy_table(results)
     return "\n".join(L) + "\n"
+
+
+def _energy_table(results):
+    """Where KE + PE peaks and the shares of the position-only operations there (E0)."""
+    rows = [(n, r["summary"]) for n, r in results.items() if "energy_at_max" in r["summary"]]
+    if not rows:
+        return []
+    L = ["", "| run | KE+PE max / E0 - 1 | at T | PE added by the volume correction | "
+         "node management | the rest (time integration) | correction / management at the end |",
+         "|---" * 7 + "|"]
+    for name, s in rows:
+        m = s["energy_at_max"]
+        rest = s["energy_max_rel"] - m["correction"] - m["management"]
+        L.append(f"| {name} | {s['energy_max_rel']:+.3f} | {m['T']:.2f} | {m['correction']:+.3f} "
+                 f"| {m['management']:+.3f} | {rest:+.3f} | {s['correction_energy_end_rel']:+.3f}"
+                 f" / {s['management_energy_end_rel']:+.3f} |")
+    return L
 
 
 def plots(results, out):
@@ -315,8 +334,16 @@ def main(argv=None):
                     help="K&O resolutions that also run the scheme before (all remedies off)")
     ap.add_argument("--sph", action="store_true", help="SPH at the first Lobovský resolution")
     ap.add_argument("--out", default=str(Path(__file__).parent / "results"))
+    ap.add_argument("--tables-from", metavar="JSON",
+                    help="only rewrite impact.md from the summaries of an impact.json")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
+    if args.tables_from:
+        import json
+        summaries = json.loads(Path(args.tables_from).read_text())
+        atomic_write_text(Path(args.out) / "impact.md",
+                          markdown({k: {"summary": v} for k, v in summaries.items()}))
+        return summaries
     logging.getLogger("mfem_py").setLevel(logging.ERROR)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -115,6 +115,11 @@ class FlowConfig:
     merge_gamma : float or None
         Merge fluid pairs closer than ``merge_gamma * h`` into one node (mass,
         momentum and mass centre conserved), at the end of each step.
+    dense_beta : float or None
+        Merge an interior fluid node whose lumped measure is below
+        ``dense_beta * h**dim`` with its nearest fluid neighbour, at the end of
+        each step: the removal side of a size field ``h``, against which
+        insertion is the other side. ``None``: off.
     wall_gamma : float or None
         Remove fluid nodes closer than ``wall_gamma * h`` to a wall, their mass
         and momentum given to their fluid neighbours.
@@ -168,6 +173,7 @@ class FlowConfig:
     insert_omega: float = 1.0
     insert_every: int = 1
     merge_gamma: float = 0.4
+    dense_beta: float = None
     wall_gamma: float = None
     wall_clearance: float = 0.25
     shift: float = 0.04
@@ -192,8 +198,8 @@ class FlowConfig:
         _check_number(self.stabilization, "stabilization", 0.0)
         _check_number(self.inversion_tol, "inversion_tol", 0.0)
         _check_number(self.insert_omega, "insert_omega", 0.0, lo_open=True, allow_none=True)
-        for name in ("merge_gamma", "wall_gamma", "wall_clearance", "shift", "volume_correction",
-                     "volume_relax"):
+        for name in ("merge_gamma", "dense_beta", "wall_gamma", "wall_clearance", "shift",
+                     "volume_correction", "volume_relax"):
             _check_number(getattr(self, name), name, 0.0, lo_open=True, allow_none=True)
         if not isinstance(self.local_h, (bool, np.bool_)):
             raise TypeError(f"local_h must be True or False, got {self.local_h!r}")

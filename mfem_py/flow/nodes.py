@@ -29,7 +29,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-__all__ = ["merge_coincident", "mutual_close_pairs", "merge_close_pairs", "remove_near_walls",
+__all__ = ["merge_coincident", "mutual_close_pairs", "merge_close_pairs", "merge_dense",
+           "remove_near_walls",
            "insertion_sites", "inserted_state", "insertion_masses", "inserted_masses"]
 
 
@@ -162,15 +163,69 @@ def merge_close_pairs(x, v, p, mass, fluid, radius, passes=3):
         i, j = mutual_close_pairs(x, np.asarray(fluid, bool) & ~drop, radius)
         if i.size == 0:
             break
-        mi, mj = mass[i], mass[j]
-        mt = mi + mj
-        wi = np.where(mt > 0, mi / np.where(mt > 0, mt, 1.0), 0.5)[:, None]
-        x[i] = wi * x[i] + (1 - wi) * x[j]
-        v[i] = wi * v[i] + (1 - wi) * v[j]
-        p[i] = wi[:, 0] * p[i] + (1 - wi[:, 0]) * p[j]
-        mass[i] = mt
-        mass[j] = 0.0
-        drop[j] = True
+        _merge_into(x, v, p, mass, drop, i, j)
+    return x, v, p, mass, drop
+
+
+def _merge_into(x, v, p, mass, drop, i, j):
+    """Node ``j`` joins node ``i`` (disjoint pairs, in place): mass-weighted position,
+    velocity and pressure, summed mass; ``j`` is marked in ``drop``."""
+    mi, mj = mass[i], mass[j]
+    mt = mi + mj
+    wi = np.where(mt > 0, mi / np.where(mt > 0, mt, 1.0), 0.5)[:, None]
+    x[i] = wi * x[i] + (1 - wi) * x[j]
+    v[i] = wi * v[i] + (1 - wi) * v[j]
+    p[i] = wi[:, 0] * p[i] + (1 - wi[:, 0]) * p[j]
+    mass[i] = mt
+    mass[j] = 0.0
+    drop[j] = True
+
+
+def merge_dense(x, v, p, mass, fluid, dense, passes=3):
+    """Merge each ``dense`` node with its nearest fluid neighbour (mass, momentum and mass
+    centre kept).
+
+    A node takes part in one merge per pass: of the pairs that share a node,
+    the shortest goes ahead and the others wait for the next pass.
+
+    Parameters
+    ----------
+    x, v : ndarray, shape (N, dim)
+    p, mass : ndarray, shape (N,)
+    fluid, dense : ndarray of bool, shape (N,)
+    passes : int
+
+    Returns
+    -------
+    x, v, p, mass, drop
+        As :func:`merge_close_pairs`.
+    """
+    x, v, p, mass = (np.array(a, float) for a in (x, v, p, mass))
+    fluid = np.asarray(fluid, bool)
+    todo = np.asarray(dense, bool) & fluid
+    drop = np.zeros(len(x), bool)
+    for _ in range(passes):
+        live = np.flatnonzero(fluid & ~drop)
+        cand = np.flatnonzero(todo & ~drop)
+        if cand.size == 0 or live.size < 2:
+            break
+        _, k = cKDTree(x[live]).query(x[cand], k=2)
+        nb = live[k[:, 1]]
+        a, b = np.minimum(cand, nb), np.maximum(cand, nb)
+        key = np.unique(a * len(x) + b)
+        a, b = key // len(x), key % len(x)
+        # a pair goes ahead if it is the shortest of both its nodes' pairs
+        d = np.linalg.norm(x[a] - x[b], axis=1)
+        best = np.full(len(x), np.inf)
+        np.minimum.at(best, a, d)
+        np.minimum.at(best, b, d)
+        ok = (d <= best[a]) & (d <= best[b])
+        ok &= np.bincount(np.r_[a[ok], b[ok]], minlength=len(x))[a] == 1  # ties: wait
+        ok &= np.bincount(np.r_[a[ok], b[ok]], minlength=len(x))[b] == 1
+        if not ok.any():
+            break
+        _merge_into(x, v, p, mass, drop, a[ok], b[ok])
+        todo[a[ok]] = False
     return x, v, p, mass, drop
 
 

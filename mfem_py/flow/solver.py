@@ -284,16 +284,22 @@ class FlowSolver:
             logger.info("step %d: merged %d coincident node pair(s)", self.step_count, merged)
         return self.tessellate(validate=False), merged
 
-    def _thin_out(self):
-        """Phase 8c: merge fluid pairs closer than ``merge_gamma h``, remove fluid nodes
-        closer than ``wall_gamma h`` to a wall; mass and momentum go to the nodes that
-        stay (:mod:`mfem_py.flow.nodes`). It runs last, so that the cloud a step ends
-        with (the one written, measured and tessellated next) has no such pairs."""
+    def _thin_out(self, dense_ids=None):
+        """Phase 8c: merge fluid pairs closer than ``merge_gamma h`` and the nodes
+        ``dense_ids`` with their nearest fluid neighbours, remove fluid nodes closer
+        than ``wall_gamma h`` to a wall; mass and momentum go to the nodes that stay
+        (:mod:`mfem_py.flow.nodes`). It runs last, so that the cloud a step ends with
+        (the one written, measured and tessellated next) has no such pairs."""
         c, s = self.config, self.state
         drop = np.zeros(len(s.ids), bool)
         if c.merge_gamma:
             s.x, s.v, s.p, s.mass, drop = nodes.merge_close_pairs(
                 s.x, s.v, s.p, s.mass, s.fluid, c.merge_gamma * c.h)
+        if dense_ids is not None and dense_ids.size:
+            dense = np.isin(s.ids, dense_ids) & ~drop
+            s.x, s.v, s.p, s.mass, more = nodes.merge_dense(s.x, s.v, s.p, s.mass,
+                                                            s.fluid & ~drop, dense)
+            drop |= more
         if c.wall_gamma:
             fl = s.fluid & ~drop
             dw = np.full(len(s.ids), np.inf)
@@ -306,6 +312,17 @@ class FlowSolver:
             self.state = s.subset(~drop)
             self.counters.node_removals += n
             logger.debug("step %d: node management removed %d node(s)", self.step_count + 1, n)
+
+    def _dense_nodes(self, step):
+        """Ids of the interior fluid nodes whose lumped measure is below ``dense_beta h^d``
+        (None when off): where the cloud is denser than the spacing ``h`` asks for."""
+        beta = self.config.dense_beta
+        if not beta:
+            return None
+        tess = step.tess
+        interior = tess.in_kept & ~tess.free_surface & ~tess.is_wall
+        small = step.ML < beta * self.config.h ** tess.dim
+        return self.state.ids[:len(tess.points)][interior & small]
 
     def _tessellate(self):
         """Phase 1: re-tessellation (coincident nodes merged), insertion sites."""
@@ -597,10 +614,11 @@ class FlowSolver:
             disp = disp + dx
         self._move(step, v_new, p_new, disp)
         e_moved = self._energy()
+        dense = self._dense_nodes(step)
         removed, corrected = self._manage_nodes(step, dt, disp)
         n0 = len(step.tess.points)
         self.end_velocity = self.state.v[:n0].copy() if removed == 0 else None
-        self._thin_out()
+        self._thin_out(dense)
         step.energies = (correction_energy, self._energy() - e_moved)
         k = self.counters
         k.removed += removed
