@@ -253,16 +253,11 @@ def plots(results, out):
         ax[1, 0].plot(a["T"], a["volume_change_pct"], lw=0.8, label=lab)
         ax[1, 1].plot(a["T"], a["nn_p1"], lw=0.8, label=f"1st percentile, {lab}")
         ax[1, 1].plot(a["T"], a["nn_min"], lw=0.5, ls=":", label=f"min, {lab}")
-        if "dissipation" in a:
+        if "dissipation" in a and not name.startswith("none"):
             E = a["kinetic_energy"] + a["potential_energy"]
             ax[2, 0].plot(a["T"], E / E[0], lw=0.8, label=f"KE+PE {lab}")
             ax[2, 0].plot(a["T"], (E + a["dissipation"]) / E[0], lw=0.8, ls="--",
                           label=f"+ viscous dissipation {lab}")
-            if "correction_energy" in a:
-                ax[2, 0].plot(a["T"], 1 + a["correction_energy"] / E[0], lw=0.6, ls="-.",
-                              label=f"1 + PE added by the volume correction {lab}")
-                ax[2, 0].plot(a["T"], 1 + a["management_energy"] / E[0], lw=0.6, ls=":",
-                              label=f"1 + node management's KE+PE {lab}")
         ax[2, 1].plot(a["T"], 100 * (a["n_fluid"] / a["n_fluid"][0] - 1), lw=0.8, label=lab)
     for axx, title in ((ax[0, 0], "sensor 1, p / ρgH"), (ax[0, 1], "water level / H"),
                        (ax[1, 0], "ΔV % (domain + isolated m/ρ)"),
@@ -276,6 +271,41 @@ def plots(results, out):
     ax[0, 0].set_ylim(-1.0, 4.0)  # the plateau against the experiment; raw impact spikes clipped
     fig.tight_layout()
     save_figure(fig, out / "impact.png", dpi=90)
+
+
+def plot_energy_budget(results, out):
+    """One panel per run: KE + PE over E0 and its parts that no force does (impact_energy.png).
+
+    The parts: the PE the volume correction added, the KE + PE node management
+    changed, the viscous dissipation, and the rest (the time integration's).
+    """
+    from matplotlib.figure import Figure
+
+    from mfem_py.plot import save_figure
+    runs = [(n, r["series"]) for n, r in results.items()
+            if r["series"] and "correction_energy" in r["series"]]
+    if not runs:
+        return
+    fig = Figure(figsize=(4.2 * len(runs), 3.4))
+    axes = np.atleast_1d(fig.subplots(1, len(runs), sharey=True))
+    for ax, (name, a) in zip(axes, runs):
+        E = a["kinetic_energy"] + a["potential_energy"]
+        E0 = E[0]
+        corr, mgmt = a["correction_energy"] / E0, a["management_energy"] / E0
+        diss = a["dissipation"] / E0
+        ax.plot(a["T"], E / E0 - 1, "k-", lw=1.0, label="KE + PE − E0")
+        ax.plot(a["T"], corr, lw=0.8, label="PE added by the volume correction")
+        ax.plot(a["T"], mgmt, lw=0.8, label="node management (KE + PE)")
+        ax.plot(a["T"], -diss, lw=0.8, label="− viscous dissipation")
+        ax.plot(a["T"], E / E0 - 1 - corr - mgmt + diss, lw=0.8, ls="--",
+                label="the rest (time integration)")
+        ax.axhline(0.01, color="r", lw=0.5, ls=":")
+        ax.set_title(name, fontsize=9)
+        ax.set_xlabel("T")
+    axes[0].set_ylabel("energy / E0")
+    axes[0].legend(fontsize=6)
+    fig.tight_layout()
+    save_figure(fig, out / "impact_energy.png", dpi=90)
 
 
 def plot_snapshots(result, path, W=1.61, top=0.6):
@@ -358,6 +388,7 @@ def main(argv=None):
         atomic_write_text(out / "impact.md", markdown(results))
         write_json(out / "impact.json", {k: r["summary"] for k, r in results.items()})
         plots({k: r for k, r in results.items() if k not in REMEDIES}, out)
+        plot_energy_budget({k: r for k, r in results.items() if k.startswith("MFEM")}, out)
         if results[name]["snapshots"]:
             tag = name.split(", ")[-1].replace("/", "")
             plot_snapshots(results[name], out / f"impact_snapshots_{tag}.png")
