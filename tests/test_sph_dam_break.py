@@ -118,7 +118,8 @@ def test_result_structure_matches_the_mfem_driver(tmp_path):
     assert set(sp.files) == set(mf.files)
     assert set(sp.probes) == set(mf.probes)
     mfem_only_series = {"cg_iterations", "halvings", "removed", "wall_corrections",
-                        "domain_volume", "isolated_volume", "dissipation"}
+                        "domain_volume", "isolated_volume", "dissipation", "correction_energy",
+                        "management_energy"}
     assert set(mf.series) - mfem_only_series <= set(sp.series)
     mfem_only_summary = {"removed_nodes", "wall_corrections", "merged_nodes", "inserted_nodes",
                          "E0"}
