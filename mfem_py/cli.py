@@ -68,8 +68,10 @@ def _add_run_options(p):
                    help="end time t (s); default: the case's own")
     p.add_argument("--out", default=None, help="output folder (default mfem_out/<case>)")
     p.add_argument("--method", choices=["mfem", "sph"], default="mfem", help="particle method")
-    p.add_argument("--wall", choices=["slip", "noslip"], default=None,
-                   help="wall condition of the case's walls (MFEM; default: the case's)")
+    p.add_argument("--wall", choices=["slip", "noslip", "wallfunction"], default=None,
+                   help="wall condition of the case's walls (MFEM; default: the case's); "
+                        "wallfunction: free slip with the log-law wall shear on the fluid "
+                        "next to the wall")
     p.add_argument("--sph-wall", choices=["fixed", "repulsive", "reflection"], default="fixed",
                    help="SPH wall model: layers of fixed particles, Monaghan (1994) repulsive "
                         "boundary particles, or perfect reflection")
@@ -83,6 +85,9 @@ def _add_run_options(p):
                         "(dimensionless, 0: off)")
     p.add_argument("--alpha", type=_POSITIVE, default=1.25,
                    help="alpha-shape parameter: keep elements with circumradius < alpha*h")
+    p.add_argument("--dense-beta", type=_POSITIVE, default=None,
+                   help="merge an interior fluid node whose lumped measure is below "
+                        "beta*h^dim with its nearest neighbour (dimensionless; default: off)")
     p.add_argument("--frames", type=_number(int, 1), default=None,
                    help="number of output times (VTU files and GIF frames)")
     p.add_argument("--no-vtu", action="store_true", help="do not write VTU/PVD files")
@@ -133,7 +138,8 @@ def build_parser():
 
 #: The options a resumed run takes from the command that started it.
 _RECIPE_KEYS = ("resolution", "t_end", "probes", "wall", "frames", "method", "sph_wall", "cfl",
-                "dt_max", "theta", "stabilization", "alpha", "no_vtu", "checkpoint_every")
+                "dt_max", "theta", "stabilization", "alpha", "dense_beta", "no_vtu",
+                "checkpoint_every")
 
 
 def _recipe(args):
@@ -210,7 +216,10 @@ class _Mistake(Exception):
 def _options(recipe):
     if recipe["method"] == "sph":
         return {"wall": recipe["sph_wall"]}
-    return {k: recipe[k] for k in ("cfl", "dt_max", "theta", "stabilization", "alpha")}
+    opts = {k: recipe[k] for k in ("cfl", "dt_max", "theta", "stabilization", "alpha")}
+    if recipe.get("dense_beta") is not None:  # recipes of earlier runs lack the key
+        opts["dense_beta"] = recipe["dense_beta"]
+    return opts
 
 
 def _check_cost(case, recipe, force):

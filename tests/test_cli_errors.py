@@ -137,3 +137,16 @@ def test_a_flow_error_is_one_line_with_the_outputs(cwd, capsys, monkeypatch):
     assert "the run stopped: injected at step 4" in line and str(cwd / "o") in line
     meta = json.loads((cwd / "o" / "run.json").read_text())
     assert meta["status"] == "failed" and "injected" in meta["summary"]["error"]
+
+
+def test_wall_function_and_dense_merge_reach_the_run(cwd):
+    # the command-line choices end up in the solver: run.json records the wall
+    # condition of every wall and the flow configuration
+    import json
+    from mfem_py.cli import main
+    rc = main(["run", "lobovsky", "--resolution", "6", "--t-end", "0.02", "--frames", "1",
+               "--no-vtu", "--wall", "wallfunction", "--dense-beta", "0.5", "--out", "o"])
+    assert rc == 0
+    meta = json.loads((cwd / "o" / "run.json").read_text())
+    assert meta["params"]["config"]["dense_beta"] == 0.5
+    assert {w["condition"] for w in meta["params"]["case"]["walls"]} == {"WallFunction"}

@@ -28,7 +28,8 @@ spacing too.
 Usage::
 
     python verification/impact.py [--quick] [--remedies] [--levels 20 30 45] [--ko 20 40]
-                                  [--before 20] [--sph] [--out DIR] [--tables-from JSON]
+                                  [--before 20] [--friction] [--sph] [--out DIR]
+                                  [--tables-from JSON]
 
 Writes ``impact.md``, ``impact.json``, ``impact.png`` and snapshots into ``--out``.
 """
@@ -72,6 +73,10 @@ REMEDIES = {
     "default + log-law wall function (wall='wallfunction')": {"wall": "wallfunction"},
     "default + dense-node merge (dense_beta 0.5)": {"dense_beta": 0.5},
 }
+
+#: The scheme for impact flows measured beside the default: bed and wall friction from the
+#: log-law wall function, and the dense-node merge that bounds the node count it would grow.
+FRICTION = {"wall": "wallfunction", "dense_beta": 0.5}
 
 #: Remedy options that belong to the case (its walls' condition), not to the flow solver.
 CASE_OPTIONS = ("wall",)
@@ -342,6 +347,14 @@ def _runs(args):
             runs[name] = (lobovsky(30, T_end=T_end, **case_kw), "mfem", flow_kw)
     for n in args.levels:
         runs[f"MFEM, H/{n}"] = (lobovsky(n, T_end=T_end), "mfem", {})
+    if args.friction:
+        flow_kw = {k: v for k, v in FRICTION.items() if k not in CASE_OPTIONS}
+        for n in args.levels:
+            runs[f"MFEM friction, H/{n}"] = (lobovsky(n, T_end=T_end, wall=FRICTION["wall"]),
+                                            "mfem", flow_kw)
+        for n in ([] if args.quick else args.ko):
+            runs[f"MFEM friction, K&O a/{n}"] = (dam_break(n, T_end=12.0, wall=FRICTION["wall"]),
+                                                "mfem", flow_kw)
     if args.sph and args.levels:
         runs[f"SPH fixed walls, H/{args.levels[0]}"] = (lobovsky(args.levels[0], T_end=6.0),
                                                        "sph", {"sample_dt": 1e-3})
@@ -362,6 +375,9 @@ def main(argv=None):
                     help="Koshizuka & Oka resolutions a/n (none: skip)")
     ap.add_argument("--before", type=int, nargs="*", default=[20],
                     help="K&O resolutions that also run the scheme before (all remedies off)")
+    ap.add_argument("--friction", action="store_true",
+                    help="also run the scheme for impact flows (FRICTION: wall function and "
+                         "dense-node merge) at the same levels")
     ap.add_argument("--sph", action="store_true", help="SPH at the first Lobovský resolution")
     ap.add_argument("--out", default=str(Path(__file__).parent / "results"))
     ap.add_argument("--tables-from", metavar="JSON",
@@ -380,7 +396,7 @@ def main(argv=None):
     results = {}
     for name, (case, method, opts) in _runs(args).items():
         logger.info("running %s", name)
-        snaps = SNAPSHOTS if name.startswith("MFEM, H/") and method == "mfem" else ()
+        snaps = SNAPSHOTS if name.startswith(("MFEM, H/", "MFEM friction, H/")) else ()
         T_end = case.t_end * case.probes[0].factor
         results[name] = run_one(case, method, [t for t in snaps if t <= T_end], **opts)
         logger.info("%s: %s", name, results[name]["summary"])
@@ -391,6 +407,7 @@ def main(argv=None):
         plot_energy_budget({k: r for k, r in results.items() if k.startswith("MFEM")}, out)
         if results[name]["snapshots"]:
             tag = name.split(", ")[-1].replace("/", "")
+            tag += "_friction" if "friction" in name else ""
             plot_snapshots(results[name], out / f"impact_snapshots_{tag}.png")
     logger.info("written %s", out / "impact.md")
     return results
