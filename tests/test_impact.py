@@ -54,3 +54,18 @@ def test_koshizuka_oka_a20_to_T12():
     s = impact.run_one(dam_break(20, T_end=12.0))["summary"]
     _common_bounds(s)
     assert s["nodes_lost"] == 0 and s["vmax_ratio"] <= 2.5
+
+
+@pytest.mark.slow
+def test_lobovsky_h30_friction_scheme_to_T8():
+    # the scheme for impact flows (docs/impact.md): log-law wall function and the
+    # dense-node merge; every bound of the issue holds at H/30 except the 1st
+    # percentile of the nearest-neighbour distance (0.477 h, free-surface pairs)
+    flow = {k: v for k, v in impact.FRICTION.items() if k not in impact.CASE_OPTIONS}
+    s = impact.run_one(lobovsky(30, T_end=8.0, wall=impact.FRICTION["wall"]), **flow)["summary"]
+    _common_bounds(s)
+    assert s["nodes_lost"] == 0 and s["vmax_ratio"] <= 2.5
+    assert abs(s["first_rise"] - s["first_rise_exp"]) <= 0.05
+    for m, e in zip(s["sensor_medians"], s["sensor_medians_exp"]):
+        assert abs(m / e - 1) <= 0.25
+    assert s["rms_H1"] <= 0.05 and s["rms_H3"] <= 0.05
