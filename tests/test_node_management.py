@@ -60,6 +60,23 @@ def test_dense_nodes_merge_with_their_nearest_neighbour_once_per_pass():
     assert drop[4] and not drop[5] and m2[3] == 2.0
 
 
+def test_merging_repeats_until_no_close_pair_is_left():
+    # a cluster of 7 nodes (radius 0.2): one pass leaves close pairs, the default
+    # repeats until no fluid pair closer than the radius is left
+    from scipy.spatial.distance import pdist
+    rng = np.random.default_rng(3)
+    x = np.vstack([0.05 * rng.standard_normal((7, 2)), [[1.0, 1.0]]])
+    v = rng.standard_normal((8, 2))
+    m = rng.random(8) + 0.5
+    fluid = np.ones(8, bool)
+    x1, _, _, _, drop1 = merge_close_pairs(x, v, np.zeros(8), m, fluid, 0.2, passes=1)
+    x2, v2, _, m2, drop = merge_close_pairs(x, v, np.zeros(8), m, fluid, 0.2)
+    keep = np.flatnonzero(~drop)
+    assert pdist(x1[~drop1]).min() < 0.2 and pdist(x2[keep]).min() >= 0.2 and not drop[7]
+    assert m2[keep].sum() == pytest.approx(m.sum())
+    np.testing.assert_allclose((m2[keep, None] * v2[keep]).sum(0), (m[:, None] * v).sum(0))
+
+
 def test_wall_removal_gives_mass_to_neighbours():
     x = np.array([[0.5, 0.01], [0.5, 0.1], [0.6, 0.1], [0.4, 0.1], [2.0, 2.0]])
     v = np.array([[0.0, -3.0], [1.0, 0.0], [1.0, 0.0], [1.0, 0.0], [0.0, 0.0]])

@@ -7,7 +7,8 @@ moves mass between nodes and never creates or destroys it:
   closer than ``γ h`` become one node at their mass-weighted mean position,
   with the pair's mass and momentum (mass-weighted velocity) and the
   mass-weighted pressure. Pairs are mutual nearest neighbours, so no node is
-  in two merges at once; a few passes catch clusters.
+  in two merges at once; passes repeat until no pair is left (each pass merges
+  at least the closest pair, which is always mutual).
 * **Removing nodes pressed into walls** (:func:`remove_near_walls`): a
   fluid node closer than ``γ_w h`` to a wall segment is removed, and its
   mass and momentum go to its nearest fluid neighbours in equal shares.
@@ -138,7 +139,7 @@ def mutual_close_pairs(x, candidates, radius):
     return idx[k[mutual]], idx[nb[k][mutual]]
 
 
-def merge_close_pairs(x, v, p, mass, fluid, radius, passes=3):
+def merge_close_pairs(x, v, p, mass, fluid, radius, passes=None):
     """Merge fluid-node pairs closer than ``radius`` (mass, momentum and position conserved).
 
     Parameters
@@ -147,8 +148,9 @@ def merge_close_pairs(x, v, p, mass, fluid, radius, passes=3):
     p, mass : ndarray, shape (N,)
     fluid : ndarray of bool, shape (N,)
     radius : float
-    passes : int
-        Merging rounds (each round merges mutual nearest pairs).
+    passes : int, optional
+        Merging rounds (each round merges mutual nearest pairs); default: until
+        no pair closer than ``radius`` is left.
 
     Returns
     -------
@@ -159,7 +161,7 @@ def merge_close_pairs(x, v, p, mass, fluid, radius, passes=3):
     """
     x, v, p, mass = (np.array(a, float) for a in (x, v, p, mass))
     drop = np.zeros(len(x), bool)
-    for _ in range(passes):
+    for _ in range(len(x) if passes is None else passes):
         i, j = mutual_close_pairs(x, np.asarray(fluid, bool) & ~drop, radius)
         if i.size == 0:
             break
