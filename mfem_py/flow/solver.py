@@ -285,20 +285,21 @@ class FlowSolver:
         return self.tessellate(validate=False), merged
 
     def _thin_out(self, dense_ids=None):
-        """Phase 8c: merge fluid pairs closer than ``merge_gamma h`` and the nodes
-        ``dense_ids`` with their nearest fluid neighbours, remove fluid nodes closer
-        than ``wall_gamma h`` to a wall; mass and momentum go to the nodes that stay
-        (:mod:`mfem_py.flow.nodes`). It runs last, so that the cloud a step ends with
-        (the one written, measured and tessellated next) has no such pairs."""
+        """Phase 8c: merge the nodes ``dense_ids`` with their nearest fluid neighbours,
+        then fluid pairs closer than ``merge_gamma h`` (last, since a merged node moves
+        to its pair's mass centre), remove fluid nodes closer than ``wall_gamma h`` to a
+        wall; mass and momentum go to the nodes that stay (:mod:`mfem_py.flow.nodes`).
+        It runs at the end of the step, so that the cloud a step ends with (the one
+        written, measured and tessellated next) has no such pairs."""
         c, s = self.config, self.state
         drop = np.zeros(len(s.ids), bool)
+        if dense_ids is not None and dense_ids.size:  # first: a merged node moves
+            dense = np.isin(s.ids, dense_ids)
+            s.x, s.v, s.p, s.mass, drop = nodes.merge_dense(s.x, s.v, s.p, s.mass, s.fluid,
+                                                            dense)
         if c.merge_gamma:
-            s.x, s.v, s.p, s.mass, drop = nodes.merge_close_pairs(
-                s.x, s.v, s.p, s.mass, s.fluid, c.merge_gamma * c.h)
-        if dense_ids is not None and dense_ids.size:
-            dense = np.isin(s.ids, dense_ids) & ~drop
-            s.x, s.v, s.p, s.mass, more = nodes.merge_dense(s.x, s.v, s.p, s.mass,
-                                                            s.fluid & ~drop, dense)
+            s.x, s.v, s.p, s.mass, more = nodes.merge_close_pairs(
+                s.x, s.v, s.p, s.mass, s.fluid & ~drop, c.merge_gamma * c.h)
             drop |= more
         if c.wall_gamma:
             fl = s.fluid & ~drop
