@@ -99,6 +99,7 @@ class _Step:
     p_film: np.ndarray = None
     averager: object = None
     shear: object = None
+    #: (PE the volume correction added, KE + PE after the move, before node management)
     energies: tuple = (0.0, 0.0)
 
 
@@ -573,6 +574,7 @@ class FlowSolver:
         s = self.state
         iso = fluid & ~step.active
         ke, pe = mechanical_energy(s.mass, s.x, s.v, self._gravity)
+        correction_energy, e_moved = step.energies
         rec = StepRecord(
             step=self.step_count, t=self.t, dt=dt, n_nodes=len(s.ids),
             n_fluid=int(s.fluid.sum()), volume=step.tess.volume,
@@ -582,8 +584,8 @@ class FlowSolver:
             removed=removed, merged=step.merged, n_free_surface=int(step.tess.free_surface.sum()),
             n_isolated=int(iso.sum()),
             isolated_volume=float(np.sum(mass[iso])) / self.fluid.density,
-            fluid_mass=float(np.sum(s.mass)), correction_energy=step.energies[0],
-            management_energy=step.energies[1])
+            fluid_mass=float(np.sum(s.mass)), correction_energy=correction_energy,
+            management_energy=ke + pe - e_moved)
         self.history.append(rec)
         return rec
 
@@ -620,7 +622,7 @@ class FlowSolver:
         n0 = len(step.tess.points)
         self.end_velocity = self.state.v[:n0].copy() if removed == 0 else None
         self._thin_out(dense)
-        step.energies = (correction_energy, self._energy() - e_moved)
+        step.energies = (correction_energy, e_moved)
         k = self.counters
         k.removed += removed
         k.wall_corrections += corrected
