@@ -88,6 +88,9 @@ def _add_run_options(p):
     p.add_argument("--dense-beta", type=_POSITIVE, default=None,
                    help="merge an interior fluid node whose lumped measure is below "
                         "beta*h^dim with its nearest neighbour (dimensionless; default: off)")
+    p.add_argument("--spread-gamma", type=_POSITIVE, default=None,
+                   help="push fluid pairs closer than gamma*h apart to gamma*h about their "
+                        "mass centre (dimensionless, above the merge's 0.4; default: off)")
     p.add_argument("--frames", type=_number(int, 1), default=None,
                    help="number of output times (VTU files and GIF frames)")
     p.add_argument("--no-vtu", action="store_true", help="do not write VTU/PVD files")
@@ -138,8 +141,8 @@ def build_parser():
 
 #: The options a resumed run takes from the command that started it.
 _RECIPE_KEYS = ("resolution", "t_end", "probes", "wall", "frames", "method", "sph_wall", "cfl",
-                "dt_max", "theta", "stabilization", "alpha", "dense_beta", "no_vtu",
-                "checkpoint_every")
+                "dt_max", "theta", "stabilization", "alpha", "dense_beta", "spread_gamma",
+                "no_vtu", "checkpoint_every")
 
 
 def _recipe(args):
@@ -217,8 +220,9 @@ def _options(recipe):
     if recipe["method"] == "sph":
         return {"wall": recipe["sph_wall"]}
     opts = {k: recipe[k] for k in ("cfl", "dt_max", "theta", "stabilization", "alpha")}
-    if recipe.get("dense_beta") is not None:  # recipes of earlier runs lack the key
-        opts["dense_beta"] = recipe["dense_beta"]
+    for key in ("dense_beta", "spread_gamma"):  # recipes of earlier runs lack the keys
+        if recipe.get(key) is not None:
+            opts[key] = recipe[key]
     return opts
 
 

@@ -145,8 +145,10 @@ def test_wall_function_and_dense_merge_reach_the_run(cwd):
     import json
     from mfem_py.cli import main
     rc = main(["run", "lobovsky", "--resolution", "6", "--t-end", "0.02", "--frames", "1",
-               "--no-vtu", "--wall", "wallfunction", "--dense-beta", "0.5", "--out", "o"])
+               "--no-vtu", "--wall", "wallfunction", "--dense-beta", "0.5", "--spread-gamma", "0.5",
+               "--out", "o"])
     assert rc == 0
     meta = json.loads((cwd / "o" / "run.json").read_text())
     assert meta["params"]["config"]["dense_beta"] == 0.5
+    assert meta["params"]["config"]["spread_gamma"] == 0.5
     assert {w["condition"] for w in meta["params"]["case"]["walls"]} == {"WallFunction"}

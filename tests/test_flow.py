@@ -309,6 +309,33 @@ def test_every_step_ends_without_close_fluid_pairs():
     assert min(closest) >= sol.config.merge_gamma
 
 
+def test_spreading_puts_a_floor_under_the_spacing_through_the_impact():
+    # with spread_gamma = 0.5 the pairs the merge leaves (0.4 h to 0.5 h, most of
+    # them free-surface nodes, which shifting leaves) are pushed to 0.5 h: every
+    # step of the dam break to T = 3 ends with no fluid pair below it (up to the
+    # passes' round-off); without it pairs sit just above the merge's 0.4 h
+    from scipy.spatial import cKDTree
+    a = 0.146
+    h = a / 10
+    closest = {}
+    for gamma in (None, 0.5):
+        state, walls = dam_break_state(h)
+        sol = FlowSolver(state, FluidProperties(), h, walls=walls, spread_gamma=gamma)
+        sol.set_initial_pressure()
+        m0 = sol.state.mass.sum()
+        nn = []
+
+        def cb(solver, rec):
+            x = solver.state.x[solver.state.fluid]
+            nn.append(cKDTree(x).query(x, k=2)[0][:, 1].min() / h)
+
+        sol.run(3.0 / np.sqrt(2 * G / a), callback=cb)
+        closest[gamma] = min(nn)
+        assert sol.state.mass.sum() == pytest.approx(m0, rel=1e-12)
+    assert closest[None] < 0.45
+    assert closest[0.5] >= 0.5 - 1e-3
+
+
 _MANAGEMENT_OFF = {"insert_omega": None, "shift": None, "merge_gamma": None}
 _CORRECTION_OFF = {"volume_correction": None, "volume_relax": None}
 

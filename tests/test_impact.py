@@ -58,13 +58,13 @@ def test_koshizuka_oka_a20_to_T12():
 
 @pytest.mark.slow
 def test_lobovsky_h30_friction_scheme_to_T8():
-    # the scheme for impact flows (docs/impact.md): log-law wall function and the
-    # dense-node merge; every bound of the issue holds at H/30 except the 1st
-    # percentile of the nearest-neighbour distance (0.477 h, free-surface pairs)
+    # the scheme for impact flows (docs/impact.md): log-law wall function, dense-node
+    # merge and the 0.5 h spacing floor; every bound of the issue holds at H/30
     flow = {k: v for k, v in impact.FRICTION.items() if k not in impact.CASE_OPTIONS}
     s = impact.run_one(lobovsky(30, T_end=8.0, wall=impact.FRICTION["wall"]), **flow)["summary"]
     _common_bounds(s)
     assert s["nodes_lost"] == 0 and s["vmax_ratio"] <= 2.5
+    assert s["nn_p1_min"] >= 0.5 * (1 - 1e-12)     # pairs pushed to 0.5 h, up to round-off
     assert abs(s["first_rise"] - s["first_rise_exp"]) <= 0.05
     for m, e in zip(s["sensor_medians"], s["sensor_medians_exp"]):
         assert abs(m / e - 1) <= 0.25

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from mfem_py.flow.nodes import (insertion_masses, merge_close_pairs, merge_dense,
-                                mutual_close_pairs, remove_near_walls)
+                                mutual_close_pairs, remove_near_walls, spread_close_pairs)
 from mfem_py.flow.shifting import local_spacing, shift_displacement
 from mfem_py.walls import tank
 from mfem_py.walls.keepout import keep_out, segment_frames
@@ -75,6 +75,43 @@ def test_merging_repeats_until_no_close_pair_is_left():
     assert pdist(x1[~drop1]).min() < 0.2 and pdist(x2[keep]).min() >= 0.2 and not drop[7]
     assert m2[keep].sum() == pytest.approx(m.sum())
     np.testing.assert_allclose((m2[keep, None] * v2[keep]).sum(0), (m[:, None] * v).sum(0))
+
+
+def test_spreading_pushes_pairs_to_the_floor_about_their_mass_centre():
+    # a lattice with two close pairs (one of unequal masses) and a third node near
+    # one of them: after spreading no pair is closer than the floor, each pushed
+    # pair's mass centre is where it was, and nothing else moved
+    h = 1.0
+    g = np.arange(6) * h
+    x = np.column_stack([np.repeat(g, 6), np.tile(g, 6)]).astype(float)
+    x = np.vstack([x, [2.45, 2.0], [4.0, 4.42], [0.0, 5.45]])
+    n0 = 36
+    mass = np.ones(len(x))
+    mass[n0 + 1] = 3.0
+    movable = np.ones(len(x), bool)
+    y, moved = spread_close_pairs(x, mass, movable, 0.5 * h)
+    d = np.linalg.norm(y[:, None] - y[None], axis=2) + np.eye(len(y)) * 9
+    assert d.min() >= 0.5 * h * (1 - 1e-12)
+    assert moved == 3
+    for a, b in ((14, n0), (28, n0 + 1), (5, n0 + 2)):   # the pairs' lattice partners
+        before = (mass[a] * x[a] + mass[b] * x[b]) / (mass[a] + mass[b])
+        after = (mass[a] * y[a] + mass[b] * y[b]) / (mass[a] + mass[b])
+        np.testing.assert_allclose(after, before, atol=1e-14)
+        assert np.linalg.norm(y[a] - y[b]) == pytest.approx(0.5 * h, rel=1e-12)
+    # the heavier node moved a third of its partner's distance
+    assert np.linalg.norm(y[n0 + 1] - x[n0 + 1]) == pytest.approx(
+        np.linalg.norm(y[28] - x[28]) / 3, rel=1e-12)
+    untouched = np.setdiff1d(np.arange(len(x)), [14, 28, 5, n0, n0 + 1, n0 + 2])
+    np.testing.assert_array_equal(y[untouched], x[untouched])
+
+
+def test_spreading_keeps_pairs_that_would_end_where_they_may_not():
+    x = np.array([[0.0, 0.0], [0.3, 0.0], [5.0, 0.0], [5.3, 0.0]])
+    y, moved = spread_close_pairs(x, np.ones(4), np.ones(4, bool), 0.5,
+                                  allowed=lambda p: p[:, 0] > -0.05)
+    assert moved == 1
+    np.testing.assert_array_equal(y[:2], x[:2])      # node 0 would go to x = -0.1
+    np.testing.assert_allclose(y[2:], [[4.9, 0.0], [5.4, 0.0]], atol=1e-14)
 
 
 def test_wall_removal_gives_mass_to_neighbours():

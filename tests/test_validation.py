@@ -23,6 +23,8 @@ VALUE_ERRORS = [
     ("insert_every", lambda: FlowConfig(h=0.01, insert_every=0)),
     ("cfl", lambda: FlowConfig(h=0.01, cfl=5)),
     ("theta", lambda: FlowConfig(h=0.01, theta=2)),
+    ("spread_gamma", lambda: FlowConfig(h=0.01, spread_gamma=-0.5)),
+    ("spread_gamma", lambda: FlowConfig(h=0.01, spread_gamma=0.3)),  # below the merge's 0.4
     ("rtol", lambda: AMGCG(rtol=0)),
     ("rtol", lambda: AMGCG(rtol=-1e-8)),
     ("rtol", lambda: linear_solver(("amg", {"rtol": 0}))),

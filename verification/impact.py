@@ -72,11 +72,13 @@ REMEDIES = {
     "default: the above + volume relaxation 0.1": {},
     "default + log-law wall function (wall='wallfunction')": {"wall": "wallfunction"},
     "default + dense-node merge (dense_beta 0.5)": {"dense_beta": 0.5},
+    "default + spacing floor (spread_gamma 0.5)": {"spread_gamma": 0.5},
 }
 
 #: The scheme for impact flows measured beside the default: bed and wall friction from the
-#: log-law wall function, and the dense-node merge that bounds the node count it would grow.
-FRICTION = {"wall": "wallfunction", "dense_beta": 0.5}
+#: log-law wall function, the dense-node merge that bounds the node count it would grow, and
+#: the spacing floor that pushes the pairs the merge leaves (free-surface ones) to 0.5 h.
+FRICTION = {"wall": "wallfunction", "dense_beta": 0.5, "spread_gamma": 0.5}
 
 #: Remedy options that belong to the case (its walls' condition), not to the flow solver.
 CASE_OPTIONS = ("wall",)
@@ -376,8 +378,8 @@ def main(argv=None):
     ap.add_argument("--before", type=int, nargs="*", default=[20],
                     help="K&O resolutions that also run the scheme before (all remedies off)")
     ap.add_argument("--friction", action="store_true",
-                    help="also run the scheme for impact flows (FRICTION: wall function and "
-                         "dense-node merge) at the same levels")
+                    help="also run the scheme for impact flows (FRICTION: wall function, "
+                         "dense-node merge, spacing floor) at the same levels")
     ap.add_argument("--sph", action="store_true", help="SPH at the first Lobovský resolution")
     ap.add_argument("--out", default=str(Path(__file__).parent / "results"))
     ap.add_argument("--tables-from", metavar="JSON",

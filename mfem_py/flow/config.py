@@ -115,6 +115,11 @@ class FlowConfig:
     merge_gamma : float or None
         Merge fluid pairs closer than ``merge_gamma * h`` into one node (mass,
         momentum and mass centre conserved), at the end of each step.
+    spread_gamma : float or None
+        Push fluid pairs closer than ``spread_gamma * h`` (after the merge,
+        so ``> merge_gamma``) apart to that distance about their mass centre,
+        at the end of each step: a floor on the spacing that also reaches the
+        free-surface nodes, which shifting leaves. ``None``: off.
     dense_beta : float or None
         Merge an interior fluid node whose lumped measure is below
         ``dense_beta * h**dim`` with its nearest fluid neighbour, at the end of
@@ -173,6 +178,7 @@ class FlowConfig:
     insert_omega: float = 1.0
     insert_every: int = 1
     merge_gamma: float = 0.4
+    spread_gamma: float = None
     dense_beta: float = None
     wall_gamma: float = None
     wall_clearance: float = 0.25
@@ -198,13 +204,17 @@ class FlowConfig:
         _check_number(self.stabilization, "stabilization", 0.0)
         _check_number(self.inversion_tol, "inversion_tol", 0.0)
         _check_number(self.insert_omega, "insert_omega", 0.0, lo_open=True, allow_none=True)
-        for name in ("merge_gamma", "dense_beta", "wall_gamma", "wall_clearance", "shift",
-                     "volume_correction", "volume_relax"):
+        for name in ("merge_gamma", "spread_gamma", "dense_beta", "wall_gamma",
+                     "wall_clearance", "shift", "volume_correction", "volume_relax"):
             _check_number(getattr(self, name), name, 0.0, lo_open=True, allow_none=True)
         if not isinstance(self.local_h, (bool, np.bool_)):
             raise TypeError(f"local_h must be True or False, got {self.local_h!r}")
         if self.volume_relax is not None and self.volume_correction is None:
             raise ValueError("volume_relax needs volume_correction")
+        if self.spread_gamma is not None and self.merge_gamma is not None and \
+                self.spread_gamma <= self.merge_gamma:
+            raise ValueError(f"spread_gamma ({self.spread_gamma}) must exceed merge_gamma "
+                             f"({self.merge_gamma}): pairs closer than that are merged")
         _check_int(self.insert_every, "insert_every", 1)
         _check_int(self.max_halvings, "max_halvings", 0)
         if self.dt_min > self.dt_max:

@@ -9,6 +9,10 @@ moves mass between nodes and never creates or destroys it:
   mass-weighted pressure. Pairs are mutual nearest neighbours, so no node is
   in two merges at once; passes repeat until no pair is left (each pass merges
   at least the closest pair, which is always mutual).
+* **Spreading close pairs** (:func:`spread_close_pairs`): two fluid nodes
+  closer than ``γ_s h`` (but not close enough to merge) are pushed apart to
+  ``γ_s h`` along the line joining them, about their mass centre; masses,
+  velocities and the pair's mass centre (hence the potential energy) stay.
 * **Removing nodes pressed into walls** (:func:`remove_near_walls`): a
   fluid node closer than ``γ_w h`` to a wall segment is removed, and its
   mass and momentum go to its nearest fluid neighbours in equal shares.
@@ -31,7 +35,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 __all__ = ["merge_coincident", "mutual_close_pairs", "merge_close_pairs", "merge_dense",
-           "remove_near_walls",
+           "spread_close_pairs", "remove_near_walls",
            "insertion_sites", "inserted_state", "insertion_masses", "inserted_masses"]
 
 
@@ -167,6 +171,56 @@ def merge_close_pairs(x, v, p, mass, fluid, radius, passes=None):
             break
         _merge_into(x, v, p, mass, drop, i, j)
     return x, v, p, mass, drop
+
+
+def spread_close_pairs(x, mass, movable, radius, allowed=None, passes=10):
+    """Push mutual-nearest pairs of ``movable`` nodes closer than ``radius`` apart to ``radius``.
+
+    Each node of a pair moves along the line joining them, by the share of the
+    gap that keeps the pair's mass centre fixed (the heavier node moves less),
+    so mass, momentum and potential energy are unchanged; velocities stay. The
+    pairs of a pass are disjoint; passes repeat (up to ``passes``) while a
+    pushed node ends nearer than ``radius`` to a third one.
+
+    Parameters
+    ----------
+    x : ndarray, shape (N, dim)
+    mass : ndarray, shape (N,)
+    movable : ndarray of bool, shape (N,)
+    radius : float
+    allowed : callable, optional
+        ``allowed(y) -> ndarray of bool``: whether a node may end at ``y``
+        (e.g. clear of the walls); a pair with a member not allowed stays put.
+    passes : int
+
+    Returns
+    -------
+    x : ndarray, shape (N, dim)
+        Updated copy.
+    moved : int
+        Pair moves made (summed over the passes).
+    """
+    x = np.array(x, float)
+    mass = np.asarray(mass, float)
+    movable = np.asarray(movable, bool).copy()
+    moved = 0
+    # pairs pushed to radius exactly must not come back through round-off
+    for _ in range(passes):
+        i, j = mutual_close_pairs(x, movable, radius * (1.0 - 1e-9))
+        if i.size == 0:
+            break
+        d = x[j] - x[i]
+        r = np.linalg.norm(d, axis=1)
+        u = d / np.where(r > 0, r, 1.0)[:, None]
+        gap = (radius - r)[:, None]
+        mt = mass[i] + mass[j]
+        wi = np.where(mt > 0, mass[j] / np.where(mt > 0, mt, 1.0), 0.5)[:, None]
+        xi, xj = x[i] - wi * gap * u, x[j] + (1.0 - wi) * gap * u
+        ok = (r > 0) if allowed is None else (r > 0) & allowed(xi) & allowed(xj)
+        x[i[ok]], x[j[ok]] = xi[ok], xj[ok]
+        movable[i[~ok]] = movable[j[~ok]] = False  # these pairs stay as they are
+        moved += int(ok.sum())
+    return x, moved
 
 
 def _merge_into(x, v, p, mass, drop, i, j):

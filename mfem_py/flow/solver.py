@@ -302,6 +302,12 @@ class FlowSolver:
             s.x, s.v, s.p, s.mass, more = nodes.merge_close_pairs(
                 s.x, s.v, s.p, s.mass, s.fluid & ~drop, c.merge_gamma * c.h)
             drop |= more
+        if c.spread_gamma:
+            s.x = self._spread(s, s.fluid & ~drop)
+            if c.merge_gamma:  # a pushed node may end nearer a third than merge_gamma h
+                s.x, s.v, s.p, s.mass, more = nodes.merge_close_pairs(
+                    s.x, s.v, s.p, s.mass, s.fluid & ~drop, c.merge_gamma * c.h)
+                drop |= more
         if c.wall_gamma:
             fl = s.fluid & ~drop
             dw = np.full(len(s.ids), np.inf)
@@ -314,6 +320,21 @@ class FlowSolver:
             self.state = s.subset(~drop)
             self.counters.node_removals += n
             logger.debug("step %d: node management removed %d node(s)", self.step_count + 1, n)
+
+    def _spread(self, s, movable):
+        """Phase 8d: fluid pairs closer than ``spread_gamma h`` pushed apart to it, unless a
+        node would end nearer a wall than the keep-out clearance (or ``0.2 h``)."""
+        c = self.config
+        clear = (c.wall_clearance or 0.2) * c.h
+
+        def allowed(y):
+            return self.walls.distance(y)[0] >= clear
+
+        x, moved = nodes.spread_close_pairs(s.x, s.mass, movable, c.spread_gamma * c.h,
+                                            allowed)
+        if moved:
+            logger.debug("step %d: %d close pair(s) spread", self.step_count + 1, moved)
+        return x
 
     def _dense_nodes(self, step):
         """Ids of the interior fluid nodes whose lumped measure is below ``dense_beta h^d``
