@@ -33,6 +33,7 @@ from .flow import (FlowConfig, FlowError, FlowSolver, FluidProperties, ParticleS
                    initial_pressure, pressure_stabilization, viscous_predictor)
 from .interpolate import evaluate, locate, probe_matrix
 from .poisson import PoissonResult, solve_poisson
+from .schemes import SCHEMES, scheme_options
 from .shape import barycentric, laplace_shape, laplace_shape_2d, laplace_shape_3d
 from .solvers import (AMGCG, Condensation, DirectSolver, LinearSolver, SolveInfo, amg_solver,
                       default_pressure_solver, linear_solver, solve_dirichlet)
@@ -58,6 +59,7 @@ __all__ = [
     "initial_pressure", "pressure_stabilization", "viscous_predictor", "tank_state",
     "dam_break_state",
     # cases and the driver
-    "Case", "get_case", "load_case", "run", "RunResult", "RunInterrupted",
+    "Case", "get_case", "load_case", "run", "RunResult", "RunInterrupted", "SCHEMES",
+    "scheme_options",
     "run_dam_break", "DamBreakResult", "compare_with_experiment",
 ]

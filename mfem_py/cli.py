@@ -85,6 +85,10 @@ def _add_run_options(p):
                         "(dimensionless, 0: off)")
     p.add_argument("--alpha", type=_POSITIVE, default=1.25,
                    help="alpha-shape parameter: keep elements with circumradius < alpha*h")
+    p.add_argument("--scheme", choices=["default", "friction"], default="default",
+                   help="MFEM option set: friction = log-law wall function, dense-node merge "
+                        "0.5 and spacing floor 0.5 (for wall loads after an impact; see "
+                        "docs/impact.md); options given explicitly win")
     p.add_argument("--dense-beta", type=_POSITIVE, default=None,
                    help="merge an interior fluid node whose lumped measure is below "
                         "beta*h^dim with its nearest neighbour (dimensionless; default: off)")
@@ -148,9 +152,17 @@ _RECIPE_KEYS = ("resolution", "t_end", "probes", "wall", "frames", "method", "sp
 def _recipe(args):
     """How to build this run again (stored in its checkpoints for ``mfem-py resume``)."""
     from .cases import CASES
+    from .schemes import scheme_options
     name = "dam-break" if args.command == "dam-break" else args.case
     recipe = {"command": args.command, "case": name, "case_file": None,
               **{k: getattr(args, k, None) for k in _RECIPE_KEYS}}
+    if args.scheme != "default":
+        if recipe["method"] != "mfem":
+            raise _Mistake(f"--scheme {args.scheme} is an MFEM option set; SPH has --sph-wall")
+        case_kw, flow_kw = scheme_options(args.scheme)
+        for key, value in {**case_kw, **flow_kw}.items():
+            if recipe.get(key) is None:  # an option given explicitly wins
+                recipe[key] = value
     if name not in CASES and Path(name).is_file():
         from .cases.casefile import read_case_text
         recipe["case_file"] = read_case_text(name)

@@ -152,3 +152,27 @@ def test_wall_function_and_dense_merge_reach_the_run(cwd):
     assert meta["params"]["config"]["dense_beta"] == 0.5
     assert meta["params"]["config"]["spread_gamma"] == 0.5
     assert {w["condition"] for w in meta["params"]["case"]["walls"]} == {"WallFunction"}
+
+
+def test_friction_scheme_sets_its_options_and_explicit_ones_win(cwd):
+    import json
+    from mfem_py.cli import main
+    from mfem_py.schemes import SCHEMES
+    base = ["run", "lobovsky", "--resolution", "6", "--t-end", "0.02", "--frames", "1",
+            "--no-vtu", "--scheme", "friction"]
+    assert main(base + ["--out", "a"]) == 0
+    assert main(base + ["--dense-beta", "0.3", "--out", "b"]) == 0
+    a, b = (json.loads((cwd / d / "run.json").read_text())["params"] for d in "ab")
+    fr = SCHEMES["friction"]
+    assert a["config"]["dense_beta"] == fr["dense_beta"]
+    assert a["config"]["spread_gamma"] == fr["spread_gamma"]
+    assert {w["condition"] for w in a["case"]["walls"]} == {"WallFunction"}
+    assert b["config"]["dense_beta"] == 0.3 and b["config"]["spread_gamma"] == 0.5
+
+
+def test_scheme_is_refused_for_sph(cwd, capsys):
+    from mfem_py.cli import main
+    rc = main(["run", "lobovsky", "--method", "sph", "--scheme", "friction", "--out", "o"])
+    assert rc == 2
+    assert "--scheme friction is an MFEM option set" in capsys.readouterr().err
+    assert not (cwd / "o").exists()

@@ -45,6 +45,7 @@ import numpy as np
 from mfem_py.cases import dam_break, lobovsky
 from mfem_py.data import load_lobovsky_level, load_lobovsky_pressure
 from mfem_py.driver import run
+from mfem_py.schemes import CASE_OPTIONS, SCHEMES
 from mfem_py.io import atomic_write_text, write_json
 from mfem_py.reference import LOBOVSKY_WINDOWS, window_medians
 
@@ -75,13 +76,8 @@ REMEDIES = {
     "default + spacing floor (spread_gamma 0.5)": {"spread_gamma": 0.5},
 }
 
-#: The scheme for impact flows measured beside the default: bed and wall friction from the
-#: log-law wall function, the dense-node merge that bounds the node count it would grow, and
-#: the spacing floor that pushes the pairs the merge leaves (free-surface ones) to 0.5 h.
-FRICTION = {"wall": "wallfunction", "dense_beta": 0.5, "spread_gamma": 0.5}
-
-#: Remedy options that belong to the case (its walls' condition), not to the flow solver.
-CASE_OPTIONS = ("wall",)
+#: The scheme for impact flows measured beside the default (:data:`mfem_py.schemes.SCHEMES`).
+FRICTION = SCHEMES["friction"]
 
 #: Snapshot times (T) of the Lobovský runs: impact, run-up, plunging jet, re-entry.
 SNAPSHOTS = (2.6, 3.5, 4.5, 5.5, 6.0, 7.0)

@@ -1,0 +1,30 @@
+"""Named option sets of the MFEM solver, chosen by name as pyamg chooses its strategies.
+
+``"default"`` is the solver's own configuration (free-slip walls in the built-in
+cases). ``"friction"`` is the scheme for wall loads after an impact
+(docs/impact.md): the log-law wall function brakes the floor layer whose
+inviscid stagnation head otherwise raises the wall pressure, the dense-node
+merge removes the nodes that the braked layer piles up, and the spacing floor
+pushes the pairs the merge leaves, mostly free-surface ones, to 0.5 h.
+"""
+from __future__ import annotations
+
+__all__ = ["SCHEMES", "CASE_OPTIONS", "scheme_options"]
+
+#: Scheme name -> options (case options and :class:`~mfem_py.flow.FlowConfig` fields).
+SCHEMES = {
+    "default": {},
+    "friction": {"wall": "wallfunction", "dense_beta": 0.5, "spread_gamma": 0.5},
+}
+
+#: Options that belong to the case (its walls' condition), not to the flow solver.
+CASE_OPTIONS = ("wall",)
+
+
+def scheme_options(name):
+    """``(case_options, flow_options)`` of the scheme ``name`` (ValueError if unknown)."""
+    if name not in SCHEMES:
+        raise ValueError(f"unknown scheme {name!r}; schemes: {', '.join(SCHEMES)}")
+    opts = SCHEMES[name]
+    return ({k: v for k, v in opts.items() if k in CASE_OPTIONS},
+            {k: v for k, v in opts.items() if k not in CASE_OPTIONS})
