@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from mfem_py import cases
+from mfem_py import cases, scheme_options
 from mfem_py.flow import FlowConfig, FluidProperties, ParticleState
 from mfem_py.solvers import AMGCG, linear_solver
 
@@ -25,6 +25,7 @@ VALUE_ERRORS = [
     ("theta", lambda: FlowConfig(h=0.01, theta=2)),
     ("spread_gamma", lambda: FlowConfig(h=0.01, spread_gamma=-0.5)),
     ("spread_gamma", lambda: FlowConfig(h=0.01, spread_gamma=0.3)),  # below the merge's 0.4
+    ("scheme", lambda: scheme_options("inviscid")),
     ("rtol", lambda: AMGCG(rtol=0)),
     ("rtol", lambda: AMGCG(rtol=-1e-8)),
     ("rtol", lambda: linear_solver(("amg", {"rtol": 0}))),
