@@ -59,7 +59,8 @@ def test_koshizuka_oka_a20_to_T12():
 @pytest.mark.slow
 def test_lobovsky_h30_friction_scheme_to_T8():
     # the scheme for impact flows (docs/impact.md): log-law wall function, dense-node
-    # merge and the 0.5 h spacing floor; every bound of the issue holds at H/30
+    # merge and the 0.5 h spacing floor; every bound of the issue holds at H/30 in this
+    # run (at Courant numbers 0.2 and 0.3 instead, 4 nodes leave over the wall top)
     flow = {k: v for k, v in impact.FRICTION.items() if k not in impact.CASE_OPTIONS}
     s = impact.run_one(lobovsky(30, T_end=8.0, wall=impact.FRICTION["wall"]), **flow)["summary"]
     _common_bounds(s)
