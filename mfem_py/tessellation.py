@@ -518,6 +518,11 @@ class Tessellation:
         ``points (M, dim) -> bool mask`` of points inside solid bodies
         (obstacles): elements whose centroid it flags are rejected, as they
         span a solid, not fluid.
+    keep : callable, optional
+        ``keep(tess, kept) -> mask``: a further rule on the alpha-shape, called
+        after the alpha and solid tests with the mask of kept elements; the
+        elements it returns False for are dropped (e.g. the flow solver's
+        contact rule, :mod:`mfem_py.flow.contact`).
     validate : bool
         Check for bit-identical duplicate nodes and flat clouds before calling
         Qhull. Callers that guarantee neither (the flow solver merges nodes
@@ -541,7 +546,8 @@ class Tessellation:
 
     def __init__(self, points, alpha=None, h=None, is_wall=None, delta=DELTA,
                  sliver=0.01, qhull_options=None, incremental=False, validate=True, merge="nodes",
-                 delaunay="auto", solid=None, _delaunay=None, _insert_time=0.0, _shift=None):
+                 delaunay="auto", solid=None, keep=None, _delaunay=None, _insert_time=0.0,
+                 _shift=None):
         p = as_points(points)
         self.points = p
         self.dim = p.shape[1]
@@ -555,6 +561,7 @@ class Tessellation:
         self.shift = p.min(axis=0) if _shift is None else _shift
         self._local = p - self.shift
         h = self._set_parameters(alpha, h, is_wall, delta, merge, sliver, solid)
+        self._keep = keep
         if validate:
             self._validate_cloud()
         self._set_backend(delaunay, qhull_options, _delaunay is not None)
@@ -747,7 +754,8 @@ class Tessellation:
             return Tessellation(np.vstack([self.points, q]), alpha=self.alpha, h=self._h_in,
                                 is_wall=np.r_[self.is_wall, w], delta=self.delta,
                                 sliver=self.sliver, incremental=True, validate=False,
-                                delaunay="triangle", solid=self._solid, merge=self.merge)
+                                delaunay="triangle", solid=self._solid, keep=self._keep,
+                                merge=self.merge)
         t0 = time.perf_counter()
         try:
             tri.add_points(q - self.shift)  # the frame Qhull holds
@@ -759,7 +767,8 @@ class Tessellation:
         return Tessellation(np.vstack([self.points, q]), alpha=self.alpha, h=self._h_in,
                             is_wall=np.r_[self.is_wall, w], delta=self.delta,
                             sliver=self.sliver, validate=False, _delaunay=tri, _insert_time=dt,
-                            _shift=self.shift, solid=self._solid, merge=self.merge)
+                            _shift=self.shift, solid=self._solid, keep=self._keep,
+                            merge=self.merge)
 
     # ------------------------------------------------------------------ EDT
     def _merge(self):
@@ -997,6 +1006,8 @@ class Tessellation:
         kept &= ~wall_only
         if self._solid is not None:
             kept[kept] &= ~np.asarray(self._solid(self.element_centroid[kept]), bool)
+        if self._keep is not None:
+            kept &= np.asarray(self._keep(self, kept.copy()), bool)
         if self.alpha is not None and self.sliver is not None:
             # Only elements on the free surface: a sliver between a fluid node
             # and the wall it slides along is what keeps the node off the wall.

@@ -84,10 +84,12 @@ def _steps(sim, n):
         sim.advance(1.0)
 
 
-@pytest.mark.parametrize("method", ["mfem", "sph"])
-def test_a_solver_state_round_trips_through_a_checkpoint(method, tmp_path):
+@pytest.mark.parametrize("method, options", [("mfem", {}), ("sph", {}),
+                                             ("mfem", {"alpha_contact": 1.0})])
+def test_a_solver_state_round_trips_through_a_checkpoint(method, options, tmp_path):
+    # (the contact rule remembers the last step's kept pairs: they are in the state)
     case = get_case("dam-break", resolution=4)
-    a, b = (mfem_py.driver.make_simulation(case, method) for _ in range(2))
+    a, b = (mfem_py.driver.make_simulation(case, method, **options) for _ in range(2))
     _steps(a, 15)
     checkpoint.save(tmp_path, a.state_dict(), {"step": a.step_count})
     b.load_state_dict(checkpoint.load(tmp_path)[0])

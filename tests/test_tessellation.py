@@ -581,3 +581,27 @@ def test_issue_near_lattice_example(amp):
         _assert_valid_tessellation(t, 1.0, np.ones(3))
         assert t.n_elements == n ** 3 and np.all(t.element_size == 8)
         stiffness(t)
+
+
+def _blob(x0, n=5):
+    g = np.arange(n, dtype=float)
+    return np.column_stack([np.repeat(g, n) + x0, np.tile(g, n)])
+
+
+def test_contact_rule_keeps_a_gap_between_blobs_that_were_apart():
+    # two 5x5 lattice blobs (h = 1) 1.6 apart: the plain alpha test (1.25) bridges
+    # the gap with elements of R ~ 0.94 h; blobs that were 3 apart at the previous
+    # step make those elements new contacts, which alpha_contact = 0.9 refuses,
+    # while a cloud measured against its own kept pairs keeps everything
+    from mfem_py.flow.contact import ContactRule, kept_edges
+    ids = np.arange(50) + 100
+    before = Tessellation(np.vstack([_blob(0.0), _blob(7.0)]), alpha=1.25, h=1.0)
+    edges = kept_edges(before, ids)
+    now = np.vstack([_blob(0.0), _blob(5.6)])
+    plain = Tessellation(now, alpha=1.25, h=1.0)
+    ruled = Tessellation(now, alpha=1.25, h=1.0, keep=ContactRule(0.9, edges, ids))
+    assert plain.volume == pytest.approx(32.0 + 1.6 * 4.0, rel=1e-12)
+    assert ruled.volume == pytest.approx(32.0, rel=1e-12)
+    own = Tessellation(now, alpha=1.25, h=1.0,
+                       keep=ContactRule(0.9, kept_edges(plain, ids), ids))
+    np.testing.assert_array_equal(own.kept, plain.kept)

@@ -26,6 +26,7 @@ VALUE_ERRORS = [
     ("spread_gamma", lambda: FlowConfig(h=0.01, spread_gamma=-0.5)),
     ("spread_gamma", lambda: FlowConfig(h=0.01, spread_gamma=0.3)),  # below the merge's 0.4
     ("scheme", lambda: scheme_options("inviscid")),
+    ("alpha_contact", lambda: FlowConfig(h=0.01, alpha_contact=1.5)),  # above alpha 1.25
     ("rtol", lambda: AMGCG(rtol=0)),
     ("rtol", lambda: AMGCG(rtol=-1e-8)),
     ("rtol", lambda: linear_solver(("amg", {"rtol": 0}))),

@@ -138,6 +138,12 @@ class FlowConfig:
         Particle-shifting coefficient ``C`` for the interior fluid nodes after
         each move (toward uniform spacing; velocity and pressure corrected to
         first order). ``None``: off.
+    alpha_contact : float or None
+        Contact rule of the alpha-shape (:mod:`mfem_py.flow.contact`): an
+        element joining nodes that were more than two kept edges apart at the
+        previous step (a drop meeting the body, a cavity closing) is fluid only
+        if ``R < alpha_contact * h``, at most ``alpha``. ``None``: the plain
+        alpha test.
     local_h : bool
         Alpha test with a per-node spacing (the median distance to the 6
         nearest nodes, clipped to ``[h, 1.5 h]``) instead of ``h``.
@@ -183,6 +189,7 @@ class FlowConfig:
     wall_gamma: float = None
     wall_clearance: float = 0.25
     shift: float = 0.04
+    alpha_contact: float = None
     local_h: bool = False
     volume_correction: float = 1.0
     volume_relax: float = 0.1
@@ -204,13 +211,16 @@ class FlowConfig:
         _check_number(self.stabilization, "stabilization", 0.0)
         _check_number(self.inversion_tol, "inversion_tol", 0.0)
         _check_number(self.insert_omega, "insert_omega", 0.0, lo_open=True, allow_none=True)
-        for name in ("merge_gamma", "spread_gamma", "dense_beta", "wall_gamma",
+        for name in ("merge_gamma", "spread_gamma", "dense_beta", "wall_gamma", "alpha_contact",
                      "wall_clearance", "shift", "volume_correction", "volume_relax"):
             _check_number(getattr(self, name), name, 0.0, lo_open=True, allow_none=True)
         if not isinstance(self.local_h, (bool, np.bool_)):
             raise TypeError(f"local_h must be True or False, got {self.local_h!r}")
         if self.volume_relax is not None and self.volume_correction is None:
             raise ValueError("volume_relax needs volume_correction")
+        if self.alpha_contact is not None and self.alpha_contact > self.alpha:
+            raise ValueError(f"alpha_contact ({self.alpha_contact}) must not exceed alpha "
+                             f"({self.alpha}): it is the stricter test for new contacts")
         if self.spread_gamma is not None and self.merge_gamma is not None and \
                 self.spread_gamma <= self.merge_gamma:
             raise ValueError(f"spread_gamma ({self.spread_gamma}) must exceed merge_gamma "

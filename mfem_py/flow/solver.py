@@ -13,6 +13,7 @@ from ..tessellation import Tessellation, delaunay_backend
 from ..walls import Walls
 from . import boundary, nodes
 from .config import FlowConfig, FluidProperties
+from .contact import ContactRule, kept_edges
 from .energy import initial_node_masses, mechanical_energy
 from .operators import floating_pins, initial_pressure, stabilized_pressure_matrix, \
     viscous_predictor
@@ -181,6 +182,7 @@ class FlowSolver:
         self.node_mass = None
         #: Fluid volume at the start (alpha-shape measure, m^dim).
         self.volume0 = None
+        self._contact_edges = None  # kept node pairs (ids) of the last step, for alpha_contact
         #: The last step's tessellation (of its start-of-step positions).
         self.tessellation = None
         #: End-of-step velocities of the nodes of :attr:`tessellation`, before the
@@ -203,9 +205,12 @@ class FlowSolver:
         if c.local_h:
             from .shifting import local_spacing
             h = local_spacing(s.x, c.h)
+        keep = None
+        if c.alpha_contact and self._contact_edges is not None:
+            keep = ContactRule(c.alpha_contact, self._contact_edges, s.ids)
         return Tessellation(s.x, alpha=c.alpha, h=h, is_wall=s.is_wall, validate=validate,
                             delaunay=c.delaunay, delta=c.delta, merge=c.edt,
-                            solid=self._solid if self.walls.has_solids else None)
+                            solid=self._solid if self.walls.has_solids else None, keep=keep)
 
     def _solid(self, x):
         """Points inside the walls' solid bodies now (None: the walls enclose none)."""
@@ -351,6 +356,8 @@ class FlowSolver:
         """Phase 1: re-tessellation (coincident nodes merged), insertion sites."""
         c = self.config
         tess, merged = self._tessellate_merged()
+        if c.alpha_contact:  # the next step's contact rule knows this step's kept pairs
+            self._contact_edges = kept_edges(tess, self.state.ids[:len(tess.points)])
         for k, v in tess.timings.items():
             self.timings["tess_" + k] += v
         step = _Step(tess, merged)
@@ -679,6 +686,8 @@ class FlowSolver:
         return {"nodes": {k: getattr(s, k).copy() for k in _NODE_FIELDS},
                 "t": self.t, "step_count": self.step_count, "node_mass": self.node_mass,
                 "volume0": self.volume0,
+                "contact_edges": (np.zeros((0, 2), np.int64) if self._contact_edges is None
+                                  else self._contact_edges.copy()),
                 "counters": asdict(self.counters), "timings": dict(self.timings),
                 "history": {f.name: np.array([getattr(r, f.name) for r in self.history])
                             for f in fields(StepRecord)},
@@ -701,6 +710,8 @@ class FlowSolver:
         self.t, self.step_count = float(state["t"]), int(state["step_count"])
         self.node_mass = state["node_mass"]
         self.volume0 = state["volume0"]
+        edges = np.asarray(state.get("contact_edges", np.zeros((0, 2))), np.int64).reshape(-1, 2)
+        self._contact_edges = edges if len(edges) else None
         self.counters = FlowCounters(**state["counters"])
         self.timings = dict(state["timings"])
         cols = [np.asarray(state["history"][f.name]) for f in fields(StepRecord)]
