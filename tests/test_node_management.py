@@ -198,3 +198,20 @@ def test_nodal_area_change_and_correction_rhs():
     assert rhs[3] == 0 and rhs.sum() == pytest.approx(-e.sum())
     # rigid motion: no change
     assert np.abs(nodal_area_change(pts, tri, np.full((4, 2), 0.3))).max() < 1e-15
+
+
+def test_insertion_away_from_the_free_surface():
+    # a 7 x 5 lattice (h = 1) without one interior node and one top-row node: the
+    # hole in the body and the notch in the surface are both big enough to split;
+    # with surface=False only the hole is (the notch has three free-surface nodes)
+    from mfem_py import Tessellation
+    from mfem_py.flow.nodes import insertion_sites
+    g = [(i, j) for i in range(7) for j in range(5) if (i, j) not in ((3, 2), (3, 4))]
+    x = np.array(g, float)
+    tess = Tessellation(x, alpha=1.25, h=1.0)
+    wall = np.zeros(len(x), bool)
+    both = insertion_sites(tess, wall, 0.6)[0]
+    body = insertion_sites(tess, wall, 0.6, surface=False)[0]
+    assert len(both) == 2 and len(body) == 1
+    np.testing.assert_allclose(body[0], [3.0, 2.0], atol=1e-12)   # the hole's centroid
+    assert any(np.allclose(c, [3.0, 11.0 / 3.0]) for c in both)   # the notch's

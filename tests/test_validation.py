@@ -45,6 +45,7 @@ TYPE_ERRORS = [
     ("h", lambda: FlowConfig(h="0.01")),
     ("alpha", lambda: FlowConfig(h=0.01, alpha="1.25")),
     ("insert_every", lambda: FlowConfig(h=0.01, insert_every=1.5)),
+    ("insert_surface", lambda: FlowConfig(h=0.01, insert_surface=0)),
     ("density", lambda: FluidProperties(density="1000")),
     ("h", lambda: cases.dam_break_state("0.01")),
     ("resolution", lambda: cases.dam_break(resolution="10")),

@@ -112,6 +112,10 @@ class FlowConfig:
         measure per sub-simplex exceeds ``insert_omega * h**dim`` (None: off).
     insert_every : int
         Look for insertion sites every this many steps (>= 1).
+    insert_surface : bool
+        Whether an element with ``dim`` or more free-surface nodes may be
+        split by insertion (False: only the body of the fluid is refined, see
+        :func:`~mfem_py.flow.nodes.insertion_sites`).
     merge_gamma : float or None
         Merge fluid pairs closer than ``merge_gamma * h`` into one node (mass,
         momentum and mass centre conserved), at the end of each step.
@@ -183,6 +187,7 @@ class FlowConfig:
     stabilization: float = 1.0
     insert_omega: float = 1.0
     insert_every: int = 1
+    insert_surface: bool = True
     merge_gamma: float = 0.4
     spread_gamma: float = None
     dense_beta: float = None
@@ -214,8 +219,9 @@ class FlowConfig:
         for name in ("merge_gamma", "spread_gamma", "dense_beta", "wall_gamma", "alpha_contact",
                      "wall_clearance", "shift", "volume_correction", "volume_relax"):
             _check_number(getattr(self, name), name, 0.0, lo_open=True, allow_none=True)
-        if not isinstance(self.local_h, (bool, np.bool_)):
-            raise TypeError(f"local_h must be True or False, got {self.local_h!r}")
+        for name in ("local_h", "insert_surface"):
+            if not isinstance(getattr(self, name), (bool, np.bool_)):
+                raise TypeError(f"{name} must be True or False, got {getattr(self, name)!r}")
         if self.volume_relax is not None and self.volume_correction is None:
             raise ValueError("volume_relax needs volume_correction")
         if self.alpha_contact is not None and self.alpha_contact > self.alpha:

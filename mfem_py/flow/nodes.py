@@ -59,11 +59,14 @@ def merge_coincident(state, radius):
     return (s.subset(~drop), n) if n else (s, 0)
 
 
-def insertion_sites(tess, is_wall, threshold):
+def insertion_sites(tess, is_wall, threshold, surface=True):
     """The kept fluid elements to split: those whose measure per sub-simplex exceeds ``threshold``.
 
     Measured per sub-simplex so that a lattice square (two half-squares) is
-    not "big". Returns ``(xc, groups)`` with the centroids ``(M, dim)`` and,
+    not "big". With ``surface=False`` an element with ``dim`` or more
+    free-surface nodes is not split: a node inserted there lets the next
+    alpha-shape reach further out, so a thinning, breaking layer would gain
+    nodes and area. Returns ``(xc, groups)`` with the centroids ``(M, dim)`` and,
     per element size, ``(rows, enodes, N, measure)``: the rows of ``xc``, the
     element nodes, their shape-function values at the centroid (the nodal
     mean on a simplex) and the element measures; ``None`` when nothing is to
@@ -74,7 +77,12 @@ def insertion_sites(tess, is_wall, threshold):
     d = tess.dim
     has_fluid = np.logical_or.reduceat(~is_wall[tess.element_node_index], tess.element_ptr[:-1])
     nsub = np.maximum(np.diff(tess.element_simplex_ptr), 1)
-    big = np.flatnonzero(tess.kept & has_fluid & (tess.element_measure / nsub > threshold))
+    candidates = tess.kept & has_fluid
+    if not surface:
+        n_fs = np.add.reduceat(tess.free_surface[tess.element_node_index].astype(int),
+                               tess.element_ptr[:-1])
+        candidates &= n_fs < d
+    big = np.flatnonzero(candidates & (tess.element_measure / nsub > threshold))
     if big.size == 0:
         return None
     sizes = tess.element_size[big]

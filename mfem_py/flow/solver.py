@@ -364,7 +364,8 @@ class FlowSolver:
         if c.insert_omega and self.step_count % c.insert_every == 0:
             tn = time.perf_counter()
             step.sites = nodes.insertion_sites(tess, self.state.is_wall,
-                                               c.insert_omega * c.h ** tess.dim)
+                                               c.insert_omega * c.h ** tess.dim,
+                                               surface=c.insert_surface)
             step.node_time = time.perf_counter() - tn
             self.timings["node_management"] += step.node_time
         return step
