@@ -292,9 +292,11 @@ class FlowSolver:
 
     def _thin_out(self, dense_ids=None):
         """Phase 8c: merge the nodes ``dense_ids`` with their nearest fluid neighbours,
-        then fluid pairs closer than ``merge_gamma h`` (last, since a merged node moves
-        to its pair's mass centre), remove fluid nodes closer than ``wall_gamma h`` to a
-        wall; mass and momentum go to the nodes that stay (:mod:`mfem_py.flow.nodes`).
+        then fluid pairs closer than ``merge_gamma h`` (after, since a merged node moves
+        to its pair's mass centre), push pairs closer than ``spread_gamma h`` apart (and
+        merge again what that brings within ``merge_gamma h``), remove fluid nodes closer
+        than ``wall_gamma h`` to a wall; mass and momentum go to the nodes that stay
+        (:mod:`mfem_py.flow.nodes`).
         It runs at the end of the step, so that the cloud a step ends with (the one
         written, measured and tessellated next) has no such pairs."""
         c, s = self.config, self.state
