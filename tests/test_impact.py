@@ -35,8 +35,8 @@ def test_lobovsky_h15_through_the_impact():
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=False, reason="open (docs/impact.md): the sensor-1 medians over "
-                   "T in [3, 5] lie 35-40 % above the experiment's, the run-up jet reaches "
-                   "about 3 sqrt(2gH) and a few nodes leave over the wall top")
+                   "T in [3, 5] lie 34-46 % above the experiment's, p1 is 0.465 h, KE + PE "
+                   "peaks 2.1 % above E0 and a node leaves over the wall top")
 def test_lobovsky_h30_to_T8():
     s = impact.run_one(lobovsky(30, T_end=8.0))["summary"]
     _common_bounds(s)
@@ -48,8 +48,9 @@ def test_lobovsky_h30_to_T8():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=False, reason="open (docs/impact.md): the run-up jet at the impact "
-                   "exceeds 2.5 sqrt(2gH0) and nodes leave over the 4a wall top")
+@pytest.mark.xfail(strict=False, reason="open (docs/impact.md): max |dV| 2.12 %, the node "
+                   "count +31.5 % (insertion at the free surface) and 11 nodes over the 4a "
+                   "wall top")
 def test_koshizuka_oka_a20_to_T12():
     s = impact.run_one(dam_break(20, T_end=12.0))["summary"]
     _common_bounds(s)
