@@ -605,3 +605,6 @@ def test_contact_rule_keeps_a_gap_between_blobs_that_were_apart():
     own = Tessellation(now, alpha=1.25, h=1.0,
                        keep=ContactRule(0.9, kept_edges(plain, ids), ids))
     np.testing.assert_array_equal(own.kept, plain.kept)
+    empty = Tessellation(now, alpha=1.25, h=1.0,
+                         keep=ContactRule(0.9, np.zeros((0, 2), int), ids))  # no memory
+    np.testing.assert_array_equal(empty.kept, plain.kept)

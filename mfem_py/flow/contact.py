@@ -95,6 +95,8 @@ class ContactRule:
         return out & kept
 
     def __call__(self, tess, kept):
+        if self._n == 0 or not len(self._keys):  # no memory: the plain alpha test
+            return kept
         new = self.contacts(tess, kept)
         too_big = tess.element_circumradius >= self.alpha_contact * tess.element_h
         return kept & ~(new & too_big)
