@@ -9,7 +9,7 @@ pushes the pairs the merge leaves, mostly free-surface ones, to 0.5 h.
 """
 from __future__ import annotations
 
-__all__ = ["SCHEMES", "CASE_OPTIONS", "scheme_options"]
+__all__ = ["SCHEMES", "CASE_OPTIONS", "split_options", "scheme_options"]
 
 #: Scheme name -> options (case options and :class:`~mfem_py.flow.FlowConfig` fields).
 SCHEMES = {
@@ -21,10 +21,14 @@ SCHEMES = {
 CASE_OPTIONS = ("wall",)
 
 
+def split_options(options):
+    """``(case_options, flow_options)``: the :data:`CASE_OPTIONS` among ``options`` and the rest."""
+    return ({k: v for k, v in options.items() if k in CASE_OPTIONS},
+            {k: v for k, v in options.items() if k not in CASE_OPTIONS})
+
+
 def scheme_options(name):
     """``(case_options, flow_options)`` of the scheme ``name`` (ValueError if unknown)."""
     if name not in SCHEMES:
         raise ValueError(f"unknown scheme {name!r}; schemes: {', '.join(SCHEMES)}")
-    opts = SCHEMES[name]
-    return ({k: v for k, v in opts.items() if k in CASE_OPTIONS},
-            {k: v for k, v in opts.items() if k not in CASE_OPTIONS})
+    return split_options(SCHEMES[name])

@@ -8,6 +8,7 @@ import pytest
 from _scripts import load
 
 from mfem_py.cases import dam_break, lobovsky
+from mfem_py.schemes import scheme_options
 
 impact = load("verification/impact.py")
 
@@ -62,8 +63,8 @@ def test_lobovsky_h30_friction_scheme_to_T8():
     # the scheme for impact flows (docs/impact.md): log-law wall function, dense-node
     # merge and the 0.5 h spacing floor; every bound of the issue holds at H/30 in this
     # run (at Courant numbers 0.2 and 0.3 instead, 4 nodes leave over the wall top)
-    flow = {k: v for k, v in impact.FRICTION.items() if k not in impact.CASE_OPTIONS}
-    s = impact.run_one(lobovsky(30, T_end=8.0, wall=impact.FRICTION["wall"]), **flow)["summary"]
+    case_kw, flow_kw = scheme_options("friction")
+    s = impact.run_one(lobovsky(30, T_end=8.0, **case_kw), **flow_kw)["summary"]
     _common_bounds(s)
     assert s["nodes_lost"] == 0 and s["vmax_ratio"] <= 2.5
     assert s["nn_p1_min"] >= 0.5 * (1 - 1e-12)     # pairs pushed to 0.5 h, up to round-off

@@ -45,7 +45,7 @@ import numpy as np
 from mfem_py.cases import dam_break, lobovsky
 from mfem_py.data import load_lobovsky_level, load_lobovsky_pressure
 from mfem_py.driver import run
-from mfem_py.schemes import CASE_OPTIONS, SCHEMES
+from mfem_py.schemes import scheme_options, split_options
 from mfem_py.io import atomic_write_text, write_json
 from mfem_py.reference import LOBOVSKY_WINDOWS, window_medians
 
@@ -75,9 +75,6 @@ REMEDIES = {
     "default + dense-node merge (dense_beta 0.5)": {"dense_beta": 0.5},
     "default + spacing floor (spread_gamma 0.5)": {"spread_gamma": 0.5},
 }
-
-#: The scheme for impact flows measured beside the default (:data:`mfem_py.schemes.SCHEMES`).
-FRICTION = SCHEMES["friction"]
 
 #: Snapshot times (T) of the Lobovský runs: impact, run-up, plunging jet, re-entry.
 SNAPSHOTS = (2.6, 3.5, 4.5, 5.5, 6.0, 7.0)
@@ -340,18 +337,17 @@ def _runs(args):
     runs = {}
     if args.remedies:
         for name, opts in REMEDIES.items():
-            case_kw = {k: v for k, v in opts.items() if k in CASE_OPTIONS}
-            flow_kw = {k: v for k, v in opts.items() if k not in CASE_OPTIONS}
+            case_kw, flow_kw = split_options(opts)
             runs[name] = (lobovsky(30, T_end=T_end, **case_kw), "mfem", flow_kw)
     for n in args.levels:
         runs[f"MFEM, H/{n}"] = (lobovsky(n, T_end=T_end), "mfem", {})
     if args.friction:
-        flow_kw = {k: v for k, v in FRICTION.items() if k not in CASE_OPTIONS}
+        case_kw, flow_kw = scheme_options("friction")
         for n in args.levels:
-            runs[f"MFEM friction, H/{n}"] = (lobovsky(n, T_end=T_end, wall=FRICTION["wall"]),
+            runs[f"MFEM friction, H/{n}"] = (lobovsky(n, T_end=T_end, **case_kw),
                                             "mfem", flow_kw)
         for n in ([] if args.quick else args.ko):
-            runs[f"MFEM friction, K&O a/{n}"] = (dam_break(n, T_end=12.0, wall=FRICTION["wall"]),
+            runs[f"MFEM friction, K&O a/{n}"] = (dam_break(n, T_end=12.0, **case_kw),
                                                 "mfem", flow_kw)
     if args.sph and args.levels:
         runs[f"SPH fixed walls, H/{args.levels[0]}"] = (lobovsky(args.levels[0], T_end=6.0),
@@ -374,8 +370,8 @@ def main(argv=None):
     ap.add_argument("--before", type=int, nargs="*", default=[20],
                     help="K&O resolutions that also run the scheme before (all remedies off)")
     ap.add_argument("--friction", action="store_true",
-                    help="also run the scheme for impact flows (FRICTION: wall function, "
-                         "dense-node merge, spacing floor) at the same levels")
+                    help="also run the scheme for impact flows (mfem_py.SCHEMES['friction']: "
+                         "wall function, dense-node merge, spacing floor) at the same levels")
     ap.add_argument("--sph", action="store_true", help="SPH at the first Lobovský resolution")
     ap.add_argument("--out", default=str(Path(__file__).parent / "results"))
     ap.add_argument("--tables-from", metavar="JSON",
