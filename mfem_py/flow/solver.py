@@ -306,15 +306,11 @@ class FlowSolver:
             s.x, s.v, s.p, s.mass, drop = nodes.merge_dense(s.x, s.v, s.p, s.mass, s.fluid,
                                                             dense)
         if c.merge_gamma:
-            s.x, s.v, s.p, s.mass, more = nodes.merge_close_pairs(
-                s.x, s.v, s.p, s.mass, s.fluid & ~drop, c.merge_gamma * c.h)
-            drop |= more
+            drop |= self._merge_pairs(s, s.fluid & ~drop)
         if c.spread_gamma:
             s.x = self._spread(s, s.fluid & ~drop)
             if c.merge_gamma:  # a pushed node may end nearer a third than merge_gamma h
-                s.x, s.v, s.p, s.mass, more = nodes.merge_close_pairs(
-                    s.x, s.v, s.p, s.mass, s.fluid & ~drop, c.merge_gamma * c.h)
-                drop |= more
+                drop |= self._merge_pairs(s, s.fluid & ~drop)
         if c.wall_gamma:
             fl = s.fluid & ~drop
             dw = np.full(len(s.ids), np.inf)
@@ -327,6 +323,13 @@ class FlowSolver:
             self.state = s.subset(~drop)
             self.counters.node_removals += n
             logger.debug("step %d: node management removed %d node(s)", self.step_count + 1, n)
+
+    def _merge_pairs(self, s, fluid):
+        """Merge the ``fluid`` pairs of ``s`` closer than ``merge_gamma h`` (in place);
+        returns the mask of the nodes merged into their partners."""
+        s.x, s.v, s.p, s.mass, merged = nodes.merge_close_pairs(
+            s.x, s.v, s.p, s.mass, fluid, self.config.merge_gamma * self.config.h)
+        return merged
 
     def _spread(self, s, movable):
         """Phase 8d: fluid pairs closer than ``spread_gamma h`` pushed apart to it, unless a
