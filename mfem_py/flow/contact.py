@@ -56,38 +56,39 @@ class ContactRule:
 
     def __init__(self, alpha_contact, edges, ids):
         self.alpha_contact = float(alpha_contact)
-        self.ids = np.asarray(ids)
         edges = np.asarray(edges).reshape(-1, 2)
-        self.known_ids = np.unique(edges)
-        n = len(self.known_ids)
-        i, j = np.searchsorted(self.known_ids, edges.T)
+        # the remembered nodes, which include some that have since been merged away:
+        # two nodes linked through one of those are still within two kept edges
+        known = np.unique(edges)
+        n = len(known)
+        i, j = np.searchsorted(known, edges.T)
         A = sparse.coo_matrix((np.ones(len(i)), (i, j)), shape=(n, n)).tocsr()
         A = A + A.T + sparse.identity(n, format="csr")
-        A2 = (A @ A).tocoo()  # within two kept edges
-        self._keys = np.sort(A2.row.astype(np.int64) * n + A2.col)
-        self._n = n
+        self._linked = (A @ A).tocsr()  # nonzero: within two kept edges
+        # each current node's row in that graph, -1 for a node it does not have
+        ids = np.asarray(ids)
+        self._row = np.full(len(ids), -1)
+        if n:
+            pos = np.minimum(np.searchsorted(known, ids), n - 1)
+            self._row = np.where(known[pos] == ids, pos, -1)
 
-    def _known(self, a, b):
-        """Whether node pairs ``(a, b)`` (tessellation indices) were within two kept edges;
-        a node the previous step did not have counts as known."""
-        ids = self.ids
-        ia, ib = ids[np.minimum(a, len(ids) - 1)], ids[np.minimum(b, len(ids) - 1)]
-        pa = np.searchsorted(self.known_ids, ia)
-        pb = np.searchsorted(self.known_ids, ib)
-        pa_c, pb_c = np.minimum(pa, self._n - 1), np.minimum(pb, self._n - 1)
-        had_a = (a < len(ids)) & (self._n > 0) & (self.known_ids[pa_c] == ia)
-        had_b = (b < len(ids)) & (self._n > 0) & (self.known_ids[pb_c] == ib)
-        key = pa_c.astype(np.int64) * self._n + pb_c
-        pos = np.minimum(np.searchsorted(self._keys, key), len(self._keys) - 1)
-        linked = (len(self._keys) > 0) & (self._keys[pos] == key)
-        return ~(had_a & had_b) | linked
+    def _known(self, tess, a, b):
+        """Whether node pairs ``(a, b)`` of ``tess`` were within two kept edges; a node the
+        previous step did not have (inserted since, or added to ``tess``) counts as known."""
+        row = np.r_[self._row, np.full(len(tess.points) - len(self._row), -1)]
+        ra, rb = row[a], row[b]
+        had = (ra >= 0) & (rb >= 0)
+        linked = np.zeros(len(a), bool)
+        if had.any():
+            linked[had] = np.asarray(self._linked[ra[had], rb[had]]).ravel() != 0
+        return ~had | linked
 
     def contacts(self, tess, kept):
         """Mask of the kept elements that have a node pair unknown to each other."""
         s = np.flatnonzero(kept[tess.simplex_element] & ~tess.flat)
         e = _simplex_edges(tess.simplices[s])
         wall = tess.is_wall[e]
-        ok = self._known(e[:, 0], e[:, 1]) | (wall[:, 0] & wall[:, 1])
+        ok = self._known(tess, e[:, 0], e[:, 1]) | (wall[:, 0] & wall[:, 1])
         per = e.shape[0] // max(len(s), 1)
         new = ~ok.reshape(len(s), per).all(axis=1) if len(s) else np.zeros(0, bool)
         out = np.zeros(tess.n_elements, bool)
@@ -95,7 +96,7 @@ class ContactRule:
         return out & kept
 
     def __call__(self, tess, kept):
-        if self._n == 0 or not len(self._keys):  # no memory: the plain alpha test
+        if not np.any(self._row >= 0):  # no memory of these nodes: the plain alpha test
             return kept
         new = self.contacts(tess, kept)
         too_big = tess.element_circumradius >= self.alpha_contact * tess.element_h
