@@ -4,8 +4,12 @@
 cases). ``"friction"`` is the scheme for wall loads after an impact
 (docs/impact.md): the log-law wall function brakes the floor layer whose
 inviscid stagnation head otherwise raises the wall pressure, the dense-node
-merge removes the nodes that the braked layer piles up, and the spacing floor
-pushes the pairs the merge leaves, mostly free-surface ones, to 0.5 h.
+merge removes the nodes that the braked layer piles up, the spacing floor
+pushes the pairs the merge leaves, mostly free-surface ones, to 0.5 h, the
+volume relaxation restores the whole volume deficit every step (the contacts
+that re-tessellation makes after the impact add area every step, faster than
+a tenth per step restores it), and drops meeting a side wall take no solved
+wall pressure (which kicked them down the wall faster than they fell).
 """
 from __future__ import annotations
 
@@ -14,7 +18,8 @@ __all__ = ["SCHEMES", "CASE_OPTIONS", "split_options", "scheme_options"]
 #: Scheme name -> options (case options and :class:`~mfem_py.flow.FlowConfig` fields).
 SCHEMES = {
     "default": {},
-    "friction": {"wall": "wallfunction", "dense_beta": 0.5, "spread_gamma": 0.5},
+    "friction": {"wall": "wallfunction", "dense_beta": 0.5, "spread_gamma": 0.5,
+                 "volume_relax": 1.0, "drop_film": True},
 }
 
 #: Options that belong to the case (its walls' condition), not to the flow solver.

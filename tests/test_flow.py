@@ -7,7 +7,8 @@ import pytest
 from mfem_py.cases import dam_break_state, tank_state
 from mfem_py.flow import (FlowError, FlowSolver, FluidProperties, ParticleState,
                           pressure_stabilization)
-from mfem_py.flow.boundary import floor_film, inversion_counter, wall_averager, wall_fluid_pairs
+from mfem_py.flow.boundary import (drop_nodes, floor_film, inversion_counter, wall_averager,
+                                   wall_fluid_pairs)
 from mfem_py.flow.nodes import insertion_sites, inserted_state
 from mfem_py.geometry import jitter
 from mfem_py.tessellation import Tessellation
@@ -638,6 +639,56 @@ def test_floor_under_deep_fluid_is_not_film():
     film, _ = floor_film(tess, wall_fluid_pairs(tess, state.is_wall), state, (0.0, 1.0),
                          1000.0 * G)
     assert not film.any()
+
+
+def _drop_at_wall_state(h=0.01):
+    """A side wall at x = 0 (y = 0..10h) and one fluid node 0.9 h from it, moving into it."""
+    xw = np.column_stack([np.zeros(11), np.arange(11) * h])
+    x = np.vstack([xw, [[0.9 * h, 5.3 * h]]])
+    normal = np.r_[np.tile([1.0, 0.0], (11, 1)), np.zeros((1, 2))]
+    s = ParticleState.from_points(x, np.r_[np.ones(11, bool), False], normal)
+    s.v[-1] = (-2.0, 0.0)
+    return s
+
+
+def test_drop_nodes_are_the_clusters_without_interior_nodes():
+    # the tank at rest has none; a node beside a wall is one (its own cluster)
+    state, walls = _tank()
+    sol = FlowSolver(state, FluidProperties(), 0.01, walls=walls)
+    assert not drop_nodes(sol.tessellate(), state.is_wall).any()
+    drop = _drop_at_wall_state(0.01)
+    tess = FlowSolver(drop, FluidProperties(), 0.01).tessellate()
+    assert np.array_equal(drop_nodes(tess, drop.is_wall), ~drop.is_wall)
+
+
+@pytest.mark.parametrize("drop_film", [True, False])
+def test_drop_meeting_a_side_wall_falls_no_faster_than_gravity(drop_film):
+    # with drop_film the wall nodes that only the drop touches have p = 0 and the drop
+    # falls at g; solved for, the wall node above it (not a contact node) takes a
+    # pressure that pushes the drop down the wall far faster than its fall
+    h, dt = 0.01, 1e-3
+    sol = FlowSolver(_drop_at_wall_state(h), FluidProperties(), h, drop_film=drop_film)
+    v0 = sol.state.v[-1].copy()
+    sol.step(dt)
+    dvy = sol.state.v[-1, 1] - v0[1]
+    if drop_film:
+        assert dvy == pytest.approx(-G * dt, rel=0.05)
+    else:
+        assert abs(dvy) > 10 * G * dt
+
+
+def test_drop_film_leaves_a_tank_without_drops_unchanged():
+    # the tank's side-wall nodes touch the body's free-surface nodes, not drops: the
+    # same pressures and motion to the bit, so the tank stays at rest as before
+    runs = []
+    for drop_film in (False, True):
+        state, walls = _tank(jit=0.25)
+        sol = FlowSolver(state, FluidProperties(), 0.01, walls=walls, drop_film=drop_film)
+        sol.set_initial_pressure()
+        for _ in range(10):
+            sol.step(2e-3)
+        runs.append((sol.state.x.copy(), sol.state.p.copy()))
+    assert np.array_equal(runs[0][0], runs[1][0]) and np.array_equal(runs[0][1], runs[1][1])
 
 
 def test_floor_film_is_checked():

@@ -11,7 +11,8 @@ import numpy as np
 
 from ..tessellation import _edge_det, is_floor
 
-__all__ = ["wall_fluid_pairs", "wall_averager", "wall_shear", "floor_film", "inversion_counter"]
+__all__ = ["wall_fluid_pairs", "wall_averager", "wall_shear", "drop_nodes", "floor_film",
+           "inversion_counter"]
 
 
 def wall_fluid_pairs(tess, is_wall):
@@ -105,7 +106,29 @@ def wall_shear(pairs, state, walls, h, t, nu, density):
     return apply
 
 
-def floor_film(tess, pairs, state, up, rho_g, mode="hydrostatic"):
+def drop_nodes(tess, is_wall):
+    """Mask of the fluid nodes of drops: fluid clusters without an interior node.
+
+    A cluster is a connected set of fluid nodes joined by kept simplices
+    (through fluid nodes only, so that two drops on one wall stay two). A
+    drop's nodes all lie on the free surface; a thin film, tip or sheet still
+    joined to the body is not a drop.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    from .contact import _simplex_edges
+    n = len(is_wall)
+    e = _simplex_edges(tess.simplices[tess.kept_simplices])
+    e = e[~is_wall[e].any(axis=1)]
+    graph = coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(n, n))
+    n_comp, lab = connected_components(graph, directed=False)
+    fluid = tess.in_kept & ~is_wall
+    inner = fluid & ~tess.free_surface
+    return fluid & (np.bincount(lab[inner], minlength=n_comp) == 0)[lab]
+
+
+def floor_film(tess, pairs, state, up, rho_g, mode="hydrostatic", drops=False):
     """Floor wall nodes under a film one node thick, and their pressure.
 
     A floor node (normal within 60° of ``up``) whose fluid neighbours are all
@@ -116,6 +139,13 @@ def floor_film(tess, pairs, state, up, rho_g, mode="hydrostatic"):
     (``"zero"``). Solved for (``None``), the continuity equation of the
     film's flat elements puts pressures of alternating sign, several times
     the column's own, under a surge front.
+
+    With ``drops``, a wall node of any other wall whose fluid neighbours all
+    belong to drops (:func:`drop_nodes`) gets ``p = 0`` too: solved for, the
+    wall node above a drop meeting a side wall (not a contact node) takes a
+    pressure that sends the drop down the wall faster than its fall. A wall
+    node touched by the body's free-surface nodes stays solved, which keeps a
+    tank at rest at rest and the stagnation pressure of a thin front's impact.
 
     Returns
     -------
@@ -129,13 +159,17 @@ def floor_film(tess, pairs, state, up, rho_g, mode="hydrostatic"):
     i, j = pairs
     nfl = np.bincount(i, minlength=n)
     interior = np.bincount(i, weights=~tess.free_surface[j], minlength=n)
-    film = state.is_wall & is_floor(state.wall_normal, up) & (nfl > 0) & (interior == 0)
-    if mode == "zero" or not film.any():
+    floor = is_floor(state.wall_normal, up)
+    film = state.is_wall & floor & (nfl > 0) & (interior == 0)
+    if drops:
+        undropped = np.bincount(i, weights=~drop_nodes(tess, state.is_wall)[j], minlength=n)
+        film |= state.is_wall & ~floor & (nfl > 0) & (undropped == 0)
+    if mode == "zero" or not (film & floor).any():
         return film, None
     dz = np.maximum((state.x[j] - state.x[i]) @ up, 0.0)
     mean_dz = np.bincount(i, weights=dz, minlength=n) / np.maximum(nfl, 1)
     values = np.zeros(n)
-    values[film] = rho_g * mean_dz[film]
+    values[film & floor] = rho_g * mean_dz[film & floor]
     return film, values
 
 

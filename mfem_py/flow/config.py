@@ -161,6 +161,10 @@ class FlowConfig:
         measure plus the isolated nodes' ``m/ρ``).
     floor_film : {"hydrostatic", "zero", None}
         Pressure of floor nodes under a film one node thick.
+    drop_film : bool
+        Also prescribe ``p = 0`` on the nodes of other walls that only drops
+        touch (fluid clusters without interior nodes), instead of solving
+        for it (:func:`~mfem_py.flow.boundary.floor_film`).
     max_halvings : int
         Halvings of Δt tried when an element would invert (>= 0).
     inversion_tol : float
@@ -199,6 +203,7 @@ class FlowConfig:
     volume_correction: float = 1.0
     volume_relax: float = 0.1
     floor_film: str = "hydrostatic"
+    drop_film: bool = False
     max_halvings: int = 6
     inversion_tol: float = 0.01
     delaunay: str = "auto"
@@ -219,7 +224,7 @@ class FlowConfig:
         for name in ("merge_gamma", "spread_gamma", "dense_beta", "wall_gamma", "alpha_contact",
                      "wall_clearance", "shift", "volume_correction", "volume_relax"):
             _check_number(getattr(self, name), name, 0.0, lo_open=True, allow_none=True)
-        for name in ("local_h", "insert_surface"):
+        for name in ("local_h", "insert_surface", "drop_film"):
             if not isinstance(getattr(self, name), (bool, np.bool_)):
                 raise TypeError(f"{name} must be True or False, got {getattr(self, name)!r}")
         if self.volume_relax is not None and self.volume_correction is None:

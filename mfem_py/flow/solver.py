@@ -396,7 +396,7 @@ class FlowSolver:
         pairs = boundary.wall_fluid_pairs(tess, s.is_wall)
         rho_g = self.fluid.density * float(np.linalg.norm(self._gravity))
         film, step.p_film = boundary.floor_film(tess, pairs, s, self._up, rho_g,
-                                                self.config.floor_film)
+                                                self.config.floor_film, self.config.drop_film)
         film &= walls.condition_mask(s.wall_id, "floor_film")
         if step.p_film is not None:
             step.p_film = np.where(film, step.p_film, 0.0)
