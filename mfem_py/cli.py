@@ -231,8 +231,11 @@ class _Mistake(Exception):
 def _options(recipe):
     if recipe["method"] == "sph":
         return {"wall": recipe["sph_wall"]}
+    from .schemes import SCHEMES, split_options
     opts = {k: recipe[k] for k in ("cfl", "dt_max", "theta", "stabilization", "alpha")}
-    for key in ("dense_beta", "spread_gamma"):  # recipes of earlier runs lack the keys
+    # the flags' and the schemes' flow options (recipes of earlier runs lack some keys)
+    extra = {"dense_beta", "spread_gamma"}.union(*(split_options(o)[1] for o in SCHEMES.values()))
+    for key in sorted(extra):
         if recipe.get(key) is not None:
             opts[key] = recipe[key]
     return opts

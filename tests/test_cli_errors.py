@@ -164,8 +164,9 @@ def test_friction_scheme_sets_its_options_and_explicit_ones_win(cwd):
     assert main(base + ["--dense-beta", "0.3", "--out", "b"]) == 0
     a, b = (json.loads((cwd / d / "run.json").read_text())["params"] for d in "ab")
     fr = SCHEMES["friction"]
-    assert a["config"]["dense_beta"] == fr["dense_beta"]
-    assert a["config"]["spread_gamma"] == fr["spread_gamma"]
+    for key, value in fr.items():  # every flow option of the scheme reaches the solver
+        if key != "wall":
+            assert a["config"][key] == value, key
     assert {w["condition"] for w in a["case"]["walls"]} == {"WallFunction"}
     assert b["config"]["dense_beta"] == 0.3 and b["config"]["spread_gamma"] == 0.5
 
