@@ -1,7 +1,8 @@
 """Through the impact (verification/impact.py): volume, cloud, mass and energy, wall pressure.
 
-The default suite runs Lobovský's tank at H/15 to T = 4 (past the impact and the run-up);
-the slow tests run H/30 to T = 8 and the Koshizuka & Oka tank to T = 12 with every bound.
+The default suite runs Lobovský's tank at H/15 to T = 4 (past the impact and the run-up) and,
+with the friction scheme, to T = 8; the slow tests run H/30 to T = 8 and the Koshizuka & Oka
+tank to T = 12 with every bound.
 """
 import pytest
 
@@ -31,6 +32,19 @@ def test_lobovsky_h15_through_the_impact():
     _common_bounds(s)
     assert s["nodes_lost"] == 0
     assert abs(s["first_rise"] - s["first_rise_exp"]) <= 0.05
+    assert s["rms_H1"] <= 0.05 and s["rms_H3"] <= 0.05
+
+
+def test_lobovsky_h15_friction_scheme_to_T8():
+    # the fast version of the friction scheme's slow tests: the whole window at H/15 holds
+    # the volume, mass, node-count, spacing, energy and level bounds and loses no node
+    # (its coarse braked front is 0.08 late, as at H/20: not asserted, docs/impact.md)
+    case_kw, flow_kw = scheme_options("friction")
+    s = impact.run_one(lobovsky(15, T_end=8.0, **case_kw), **flow_kw)["summary"]
+    assert s["T_reached"] == pytest.approx(8.0)
+    _common_bounds(s)
+    assert s["nodes_lost"] == 0 and s["vmax_ratio"] <= 2.5
+    assert s["nn_p1_min"] >= 0.5 * (1 - 1e-12)
     assert s["rms_H1"] <= 0.05 and s["rms_H3"] <= 0.05
 
 
