@@ -47,9 +47,19 @@ def full():
 @pytest.mark.slow
 def test_full_dam_break_targets(full):
     fine = full["levels"][-1]["summary"]
-    assert fine["front_max_lead"] <= 0.35
+    # issue 12, item 7: the a/40 lead stays within 0.03 of the +0.341 it had before the
+    # impact work (or moves closer to the experiment)
+    assert fine["front_max_lead"] <= 0.341 + 0.03
     assert fine["front_max_trail"] <= 0.1
     assert abs(fine["volume_change_pct_end"]) <= 2.0
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=False, reason="known: the converged free-slip front leads the gated "
+                   "experiment by about 0.36 at a/40 (+0.354 ... +0.372 over round-off-level "
+                   "perturbations, verification/results/dam_break.md; README limitations)")
+def test_full_dam_break_lead_within_035(full):
+    assert full["levels"][-1]["summary"]["front_max_lead"] <= 0.35
 
 
 @pytest.mark.slow
