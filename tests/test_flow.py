@@ -7,8 +7,8 @@ import pytest
 from mfem_py.cases import dam_break_state, tank_state
 from mfem_py.flow import (FlowError, FlowSolver, FluidProperties, ParticleState,
                           pressure_stabilization)
-from mfem_py.flow.boundary import (drop_nodes, floor_film, inversion_counter, wall_averager,
-                                   wall_fluid_pairs)
+from mfem_py.flow.boundary import (drop_nodes, floor_film, inversion_counter, sheet_wall_nodes,
+                                   wall_averager, wall_fluid_pairs)
 from mfem_py.flow.nodes import insertion_sites, inserted_state
 from mfem_py.geometry import jitter
 from mfem_py.tessellation import Tessellation
@@ -214,6 +214,8 @@ def test_bad_fluid_properties(kw, match):
     (dict(max_halvings=-1), "max_halvings"),
     (dict(dt_min=-1.0), "dt_min"),
     (dict(insert_every=0), "insert_every"),
+    (dict(sheet_suction=0.0), "sheet_suction"),
+    (dict(sheet_suction=np.inf), "sheet_suction"),
     (dict(pressure_solver="petsc"), "unknown linear solver"),
 ])
 def test_bad_solver_parameters(kw, match):
@@ -689,6 +691,78 @@ def test_drop_film_leaves_a_tank_without_drops_unchanged():
             sol.step(2e-3)
         runs.append((sol.state.x.copy(), sol.state.p.copy()))
     assert np.array_equal(runs[0][0], runs[1][0]) and np.array_equal(runs[0][1], runs[1][1])
+
+
+def _sheet_at_wall_state(h=0.01, n=8, v=3.0, v_top=3.0):
+    """A side wall at x = 0 (y = 0..24 h) and a sheet one node thick 0.75 h from it
+    (y = 3..10 h), rising at ``v``, its top node at ``v_top``."""
+    xw = np.column_stack([np.zeros(25), np.arange(25) * h])
+    xs = np.column_stack([np.full(n, 0.75 * h), (3 + np.arange(n)) * h])
+    normal = np.r_[np.tile([1.0, 0.0], (25, 1)), np.zeros((n, 2))]
+    s = ParticleState.from_points(np.vstack([xw, xs]), np.r_[np.ones(25, bool),
+                                                             np.zeros(n, bool)], normal)
+    s.v[25:] = (0.0, v)
+    s.v[-1, 1] = v_top
+    return s
+
+
+def test_sheet_wall_nodes_are_the_side_wall_nodes_under_a_one_node_sheet():
+    # the tank at rest: the side-wall nodes just above the still surface (their fluid
+    # neighbours are the surface nodes); never a floor node
+    state, walls = _tank()
+    sol = FlowSolver(state, FluidProperties(), 0.01, walls=walls)
+    tess = sol.tessellate()
+    mask = sheet_wall_nodes(tess, wall_fluid_pairs(tess, state.is_wall), state, np.r_[0, 1.0])
+    assert mask.any() and np.all(np.abs(state.wall_normal[mask, 1]) < 0.5)
+    s = _sheet_at_wall_state()
+    tess = FlowSolver(s, FluidProperties(), 0.01).tessellate()
+    mask = sheet_wall_nodes(tess, wall_fluid_pairs(tess, s.is_wall), s, np.r_[0, 1.0])
+    y = s.x[mask, 1] / 0.01
+    assert mask.sum() >= 8 and y.min() >= 2 and y.max() <= 11
+
+
+@pytest.mark.parametrize("limit", [None, 2.0])
+def test_a_stretching_sheet_on_a_side_wall_is_not_pulled_up_it(limit):
+    # a free sheet on a frictionless wall falls at g. Its top node faster than the rest
+    # (the sheet stretching), the solved wall nodes beside it take a suction of ~60 rho g h
+    # that pulls the top node up the wall at ~13 g; with sheet_suction they get p = 0
+    h, dt = 0.01, 5e-4
+    sol = FlowSolver(_sheet_at_wall_state(h, v_top=4.0), FluidProperties(), h,
+                     sheet_suction=limit)
+    v0 = sol.state.v.copy()
+    sol.step(dt)
+    s = sol.state
+    acc_y = (s.v[s.fluid, 1] - v0[s.fluid, 1]) / dt
+    p_wall_min = s.p[s.is_wall].min() / (1000 * G * h)
+    if limit is None:
+        assert acc_y[-1] > 0 and p_wall_min < -10
+    else:
+        assert sol.counters.sheet_clips > 0 and p_wall_min >= -limit
+        assert acc_y == pytest.approx(np.full(len(acc_y), -G), rel=0.02)
+
+
+@pytest.mark.parametrize("case,steps", [("uniform", 5), ("compressed", 1), ("tank", 5)])
+def test_sheet_suction_leaves_sheets_without_suction_and_a_tank_at_rest_unchanged(case, steps):
+    # a uniform sheet, a compressed one (top node slower: a positive wall pressure, kept)
+    # and the jittered tank at rest, whose side-wall node above the still surface takes
+    # -rho g dy = -1.0 rho g h, run bit for bit as without the limit
+    runs = []
+    for limit in (None, 2.0):
+        if case == "tank":
+            state, walls = _tank(jit=0.25)
+        else:
+            state, walls = _sheet_at_wall_state(v_top=3.0 if case == "uniform" else 2.0), None
+        sol = FlowSolver(state, FluidProperties(), 0.01, walls=walls, sheet_suction=limit)
+        if case == "tank":
+            sol.set_initial_pressure()
+        for _ in range(steps):
+            sol.step(5e-4)
+        assert sol.counters.sheet_clips == 0
+        runs.append((sol.state.x.copy(), sol.state.p.copy()))
+    assert np.array_equal(runs[0][0], runs[1][0]) and np.array_equal(runs[0][1], runs[1][1])
+    if case == "tank":
+        s = sol.state
+        assert s.p[s.is_wall].min() == pytest.approx(-1000 * G * 0.01, rel=1e-6)
 
 
 def test_floor_film_is_checked():

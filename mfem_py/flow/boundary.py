@@ -12,7 +12,7 @@ import numpy as np
 from ..tessellation import _edge_det, is_floor
 
 __all__ = ["wall_fluid_pairs", "wall_averager", "wall_shear", "drop_nodes", "floor_film",
-           "inversion_counter"]
+           "sheet_wall_nodes", "inversion_counter"]
 
 
 def wall_fluid_pairs(tess, is_wall):
@@ -128,6 +128,30 @@ def drop_nodes(tess, is_wall):
     return fluid & (np.bincount(lab[inner], minlength=n_comp) == 0)[lab]
 
 
+def _under_sheet(tess, pairs, state):
+    """Wall nodes with fluid neighbours, all of them free-surface nodes: under a sheet
+    (or a film) one node thick, whose top is its own fluid nodes."""
+    n = len(state.ids)
+    i, j = pairs
+    nfl = np.bincount(i, minlength=n)
+    interior = np.bincount(i, weights=~tess.free_surface[j], minlength=n)
+    return state.is_wall & (nfl > 0) & (interior == 0)
+
+
+def sheet_wall_nodes(tess, pairs, state, up):
+    """Nodes of walls other than floors under a sheet one node thick.
+
+    Their fluid neighbours (``pairs`` from :func:`wall_fluid_pairs`) are all
+    free-surface nodes: the run-up sheet on a side wall, or the wall node
+    just above a still surface. Such a node's continuity row holds only the
+    sheet, so its solved pressure is not the sheet's (which is about 0) but
+    swings by tens of ``ρ |g| H`` as the contact point moves from one wall
+    node to the next; the solver limits its suction
+    (:attr:`~mfem_py.flow.FlowConfig.sheet_suction`).
+    """
+    return _under_sheet(tess, pairs, state) & ~is_floor(state.wall_normal, up)
+
+
 def floor_film(tess, pairs, state, up, rho_g, mode="hydrostatic", drops=False):
     """Floor wall nodes under a film one node thick, and their pressure.
 
@@ -158,9 +182,8 @@ def floor_film(tess, pairs, state, up, rho_g, mode="hydrostatic", drops=False):
         return np.zeros(n, bool), None
     i, j = pairs
     nfl = np.bincount(i, minlength=n)
-    interior = np.bincount(i, weights=~tess.free_surface[j], minlength=n)
     floor = is_floor(state.wall_normal, up)
-    film = state.is_wall & floor & (nfl > 0) & (interior == 0)
+    film = _under_sheet(tess, pairs, state) & floor
     if drops:
         undropped = np.bincount(i, weights=~drop_nodes(tess, state.is_wall)[j], minlength=n)
         film |= state.is_wall & ~floor & (nfl > 0) & (undropped == 0)

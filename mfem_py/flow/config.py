@@ -165,6 +165,14 @@ class FlowConfig:
         Also prescribe ``p = 0`` on the nodes of other walls that only drops
         touch (fluid clusters without interior nodes), instead of solving
         for it (:func:`~mfem_py.flow.boundary.floor_film`).
+    sheet_suction : float or None
+        The largest suction, in ``ρ |g| h``, that a solved side-wall node under
+        a sheet one node thick may take (:func:`~mfem_py.flow.boundary.sheet_wall_nodes`);
+        a node beyond it gets ``p = 0`` and the step's pressure is solved
+        again. Such a node's continuity row holds only the sheet, and its
+        suction pulls the sheet along the wall at hundreds of g; a solved
+        node just above a still surface takes ``-ρ |g| Δy`` with ``Δy < h``,
+        which a limit above 1 leaves alone. ``None``: off.
     max_halvings : int
         Halvings of Δt tried when an element would invert (>= 0).
     inversion_tol : float
@@ -204,6 +212,7 @@ class FlowConfig:
     volume_relax: float = 0.1
     floor_film: str = "hydrostatic"
     drop_film: bool = False
+    sheet_suction: float = None
     max_halvings: int = 6
     inversion_tol: float = 0.01
     delaunay: str = "auto"
@@ -222,7 +231,8 @@ class FlowConfig:
         _check_number(self.inversion_tol, "inversion_tol", 0.0)
         _check_number(self.insert_omega, "insert_omega", 0.0, lo_open=True, allow_none=True)
         for name in ("merge_gamma", "spread_gamma", "dense_beta", "wall_gamma", "alpha_contact",
-                     "wall_clearance", "shift", "volume_correction", "volume_relax"):
+                     "wall_clearance", "shift", "volume_correction", "volume_relax",
+                     "sheet_suction"):
             _check_number(getattr(self, name), name, 0.0, lo_open=True, allow_none=True)
         for name in ("local_h", "insert_surface", "drop_film"):
             if not isinstance(getattr(self, name), (bool, np.bool_)):

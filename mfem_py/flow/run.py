@@ -159,7 +159,8 @@ class MFEMSimulation(Simulation):
     def summary(self):
         k, sol = self.solver.counters, self.solver
         return {"removed_nodes": k.removed, "wall_corrections": k.wall_corrections,
-                "merged_nodes": k.merged, "inserted_nodes": k.inserted, "E0": self.E0,
+                "merged_nodes": k.merged, "inserted_nodes": k.inserted,
+                "sheet_clips": k.sheet_clips, "E0": self.E0,
                 "timings": dict(sol.timings)}
 
     def params(self):

@@ -80,6 +80,7 @@ class FlowCounters:
     wall_corrections: int = 0  #: node-steps whose wall crossing was undone
     merged: int = 0            #: nodes merged as coincident
     halvings: int = 0          #: time-step halvings
+    sheet_clips: int = 0       #: side-wall node-steps whose sheet suction was limited
 
 
 @dataclass
@@ -433,6 +434,27 @@ class FlowSolver:
         return disp
 
     def _solve_step(self, step, dt):
+        """Phases 4-6 (:meth:`_solve_once`), solved again once if a side-wall node under a
+        one-node sheet takes more suction than ``sheet_suction`` allows: those nodes get
+        ``p = 0`` (:func:`~mfem_py.flow.boundary.sheet_wall_nodes`). Returns
+        ``(dt, v_new, p_new, disp, info, halvings)``."""
+        out = self._solve_once(step, dt)
+        limit = self.config.sheet_suction
+        if limit is None:
+            return out
+        s = self.state
+        pairs = boundary.wall_fluid_pairs(step.tess, s.is_wall)
+        rho_g_h = self.fluid.density * float(np.linalg.norm(self._gravity)) * self.config.h
+        clip = boundary.sheet_wall_nodes(step.tess, pairs, s, self._up) & ~step.p_zero
+        clip &= out[2] < -limit * rho_g_h
+        if not clip.any():
+            return out
+        self.counters.sheet_clips += int(clip.sum())
+        step.p_zero = step.p_zero | clip
+        again = self._solve_once(step, out[0])
+        return again[:5] + (out[5] + again[5],)
+
+    def _solve_once(self, step, dt):
         """Phases 4-6: predictor, pressure, correction; ``dt`` halved while elements invert.
 
         The pressure is solved for its increment ``p_new − θ p_old`` from a
