@@ -122,7 +122,7 @@ def test_result_structure_matches_the_mfem_driver(tmp_path):
                         "management_energy"}
     assert set(mf.series) - mfem_only_series <= set(sp.series)
     mfem_only_summary = {"removed_nodes", "wall_corrections", "merged_nodes", "inserted_nodes",
-                         "E0"}
+                         "sheet_clips", "E0"}
     assert set(mf.summary) - mfem_only_summary <= set(sp.summary)
     mfem_only_params = {"alpha", "theta", "stabilization", "dt_max",  # alpha: alpha-shape
                         "config", "pressure_solver", "delaunay"}
