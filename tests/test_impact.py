@@ -103,3 +103,20 @@ def test_koshizuka_oka_a20_friction_scheme_to_T12():
     assert s["nn_min"] >= 0.2 and s["wall_min"] >= 0.2 and s["halved_pct"] < 1.0
     assert s["energy_max_rel"] <= 0.01
     assert s["nn_p1_min"] >= 0.5 * (1 - 1e-12)
+
+
+def test_friction_options_reach_the_friction_rows():
+    # verification/impact.py --friction --friction-option sheet_suction=2: the option joins
+    # the friction rows' flow options (the default rows keep theirs)
+    import argparse
+    args = argparse.Namespace(quick=True, remedies=False, levels=[15], ko=[], before=[],
+                              friction=True, sph=False,
+                              friction_option=[impact._option("sheet_suction=2"),
+                                               impact._option("drop_film=false")])
+    runs = impact._runs(args)
+    opts = runs["MFEM friction, H/15"][2]
+    assert opts["sheet_suction"] == 2.0 and opts["drop_film"] is False
+    assert runs["MFEM, H/15"][2] == {}
+    assert impact._option("alpha_contact=none") == ("alpha_contact", None)
+    with pytest.raises(SystemExit):
+        impact.main(["--friction-option", "sheet_suction"])

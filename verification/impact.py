@@ -28,8 +28,8 @@ spacing too.
 Usage::
 
     python verification/impact.py [--quick] [--remedies] [--levels 20 30 45] [--ko 20 40]
-                                  [--before 20] [--friction] [--sph] [--out DIR]
-                                  [--tables-from JSON]
+                                  [--before 20] [--friction] [--friction-option KEY=VALUE]
+                                  [--cfl C] [--sph] [--out DIR] [--tables-from JSON]
 
 Writes ``impact.md``, ``impact.json``, ``impact.png`` and snapshots into ``--out``.
 """
@@ -343,6 +343,7 @@ def _runs(args):
         runs[f"MFEM, H/{n}"] = (lobovsky(n, T_end=T_end), "mfem", {})
     if args.friction:
         case_kw, flow_kw = scheme_options("friction")
+        flow_kw.update(args.friction_option)
         for n in args.levels:
             runs[f"MFEM friction, H/{n}"] = (lobovsky(n, T_end=T_end, **case_kw),
                                             "mfem", flow_kw)
@@ -359,6 +360,20 @@ def _runs(args):
     return runs
 
 
+def _option(text):
+    """``"key=value"`` -> ``(key, value)``, the value a number, a bool or None."""
+    key, sep, value = text.partition("=")
+    if not sep or not key:
+        raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
+    words = {"true": True, "false": False, "none": None}
+    if value.lower() in words:
+        return key, words[value.lower()]
+    try:
+        return key, float(value)
+    except ValueError:
+        return key, value
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description="Impact and sloshing verification")
     ap.add_argument("--quick", action="store_true", help="Lobovský to T = 4 only")
@@ -372,6 +387,10 @@ def main(argv=None):
     ap.add_argument("--friction", action="store_true",
                     help="also run the scheme for impact flows (mfem_py.SCHEMES['friction']: "
                          "wall function, dense-node merge, spacing floor) at the same levels")
+    ap.add_argument("--friction-option", metavar="KEY=VALUE", type=_option, action="append",
+                    default=[], help="a FlowConfig option added to the friction rows, e.g. "
+                    "sheet_suction=2 (numbers, true/false, none); repeatable")
+    ap.add_argument("--cfl", type=float, default=None, help="Courant number of every MFEM row")
     ap.add_argument("--sph", action="store_true", help="SPH at the first Lobovský resolution")
     ap.add_argument("--out", default=str(Path(__file__).parent / "results"))
     ap.add_argument("--tables-from", metavar="JSON",
@@ -389,6 +408,8 @@ def main(argv=None):
     out.mkdir(parents=True, exist_ok=True)
     results = {}
     for name, (case, method, opts) in _runs(args).items():
+        if args.cfl is not None and method == "mfem":
+            opts = {**opts, "cfl": args.cfl}
         logger.info("running %s", name)
         snaps = SNAPSHOTS if name.startswith(("MFEM, H/", "MFEM friction, H/")) else ()
         T_end = case.t_end * case.probes[0].factor
