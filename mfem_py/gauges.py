@@ -31,7 +31,7 @@ from scipy.spatial import cKDTree
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["wall_probe", "water_level", "floor_connected", "nearest_neighbour_distance",
+__all__ = ["wall_probe", "water_level", "fluid_components", "floor_connected", "nearest_neighbour_distance",
            "segment_distance", "spacing_statistics"]
 
 
@@ -85,6 +85,27 @@ def wall_probe(points, values, a, b, s, tol=1e-9, normals=None):
     return np.interp(s, along[on][order], v[on][order])
 
 
+def fluid_components(edges, is_wall):
+    """Connected-component label of every node, linked through the given node pairs
+    with no wall node in them, so that fluid is not connected through a wall.
+
+    Parameters
+    ----------
+    edges : ndarray of int, shape (E, 2)
+    is_wall : ndarray of bool, shape (N,)
+
+    Returns
+    -------
+    ndarray of int, shape (N,)
+    """
+    w = np.asarray(is_wall, bool)
+    n = len(w)
+    e = np.asarray(edges, np.int64).reshape(-1, 2)
+    e = e[~w[e].any(axis=1)]
+    g = coo_matrix((np.ones(len(e), np.int8), (e[:, 0], e[:, 1])), shape=(n, n))
+    return connected_components(g, directed=False)[1]
+
+
 def floor_connected(points, edges, is_wall, floor_y=0.0, band=1.5, h=1.0):
     """Fluid nodes whose fluid component reaches the floor band ``y <= floor_y + band*h``.
 
@@ -107,10 +128,7 @@ def floor_connected(points, edges, is_wall, floor_y=0.0, band=1.5, h=1.0):
     p = np.asarray(points, float)
     w = np.asarray(is_wall, bool)
     n = len(p)
-    e = np.asarray(edges, np.int64).reshape(-1, 2)
-    e = e[~w[e].any(axis=1)]
-    g = coo_matrix((np.ones(len(e), np.int8), (e[:, 0], e[:, 1])), shape=(n, n))
-    _, lab = connected_components(g, directed=False)
+    lab = fluid_components(edges, w)
     low = ~w & (p[:, -1] <= floor_y + band * h)
     hit = np.zeros(lab.max() + 1 if n else 0, bool)
     hit[lab[low]] = True

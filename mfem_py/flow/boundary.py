@@ -114,18 +114,12 @@ def drop_nodes(tess, is_wall):
     drop's nodes all lie on the free surface; a thin film, tip or sheet still
     joined to the body is not a drop.
     """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
+    from ..gauges import fluid_components
     from .contact import _simplex_edges
-    n = len(is_wall)
-    e = _simplex_edges(tess.simplices[tess.kept_simplices])
-    e = e[~is_wall[e].any(axis=1)]
-    graph = coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(n, n))
-    n_comp, lab = connected_components(graph, directed=False)
+    lab = fluid_components(_simplex_edges(tess.simplices[tess.kept_simplices]), is_wall)
     fluid = tess.in_kept & ~is_wall
     inner = fluid & ~tess.free_surface
-    return fluid & (np.bincount(lab[inner], minlength=n_comp) == 0)[lab]
+    return fluid & (np.bincount(lab[inner], minlength=lab.max() + 1) == 0)[lab]
 
 
 def _under_sheet(tess, pairs, state):

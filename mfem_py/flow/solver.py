@@ -99,6 +99,7 @@ class _Step:
     active: np.ndarray = None
     p_zero: np.ndarray = None
     p_film: np.ndarray = None
+    pairs: tuple = None
     averager: object = None
     shear: object = None
     #: (PE the volume correction added, KE + PE after the move, before node management)
@@ -394,7 +395,7 @@ class FlowSolver:
         step.active = tess.in_kept
         contact = tess.contact_nodes(self._up, s.wall_normal)
         p_zero = tess.free_surface | (contact & walls.condition_mask(s.wall_id, "contact_line"))
-        pairs = boundary.wall_fluid_pairs(tess, s.is_wall)
+        pairs = step.pairs = boundary.wall_fluid_pairs(tess, s.is_wall)
         rho_g = self.fluid.density * float(np.linalg.norm(self._gravity))
         film, step.p_film = boundary.floor_film(tess, pairs, s, self._up, rho_g,
                                                 self.config.floor_film, self.config.drop_film)
@@ -442,10 +443,9 @@ class FlowSolver:
         limit = self.config.sheet_suction
         if limit is None:
             return out
-        s = self.state
-        pairs = boundary.wall_fluid_pairs(step.tess, s.is_wall)
         rho_g_h = self.fluid.density * float(np.linalg.norm(self._gravity)) * self.config.h
-        clip = boundary.sheet_wall_nodes(step.tess, pairs, s, self._up) & ~step.p_zero
+        clip = boundary.sheet_wall_nodes(step.tess, step.pairs, self.state, self._up)
+        clip &= ~step.p_zero
         clip &= out[2] < -limit * rho_g_h
         if not clip.any():
             return out
