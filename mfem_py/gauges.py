@@ -31,8 +31,8 @@ from scipy.spatial import cKDTree
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["wall_probe", "water_level", "fluid_components", "floor_connected", "nearest_neighbour_distance",
-           "segment_distance", "spacing_statistics"]
+__all__ = ["wall_probe", "water_level", "fluid_components", "floor_connected",
+           "nearest_neighbour_distance", "segment_distance", "spacing_statistics"]
 
 
 def wall_probe(points, values, a, b, s, tol=1e-9, normals=None):
