@@ -72,15 +72,25 @@ def test_koshizuka_oka_a20_to_T12():
     assert s["nodes_lost"] == 0 and s["vmax_ratio"] <= 2.5
 
 
+@pytest.fixture(scope="module")
+def h30_friction():
+    case_kw, flow_kw = scheme_options("friction")
+    return impact.run_one(lobovsky(30, T_end=8.0, **case_kw), **flow_kw)["summary"]
+
+
+@pytest.fixture(scope="module")
+def ko20_friction():
+    case_kw, flow_kw = scheme_options("friction")
+    return impact.run_one(dam_break(20, T_end=12.0, **case_kw), **flow_kw)["summary"]
+
+
 @pytest.mark.slow
-def test_lobovsky_h30_friction_scheme_to_T8():
+def test_lobovsky_h30_friction_scheme_to_T8(h30_friction):
     # the scheme for impact flows (docs/impact.md): log-law wall function, dense-node
     # merge, 0.5 h spacing floor, full volume relaxation, no solved pressure under drops.
-    # Asserted: the bounds that held in every sample measured (C = 0.24, 0.25, 0.26).
-    # Open there: v max (a one-step spike of the run-up jet, 2.26-2.57 sqrt(2gH0)) and
-    # the window [2.5, 2.7] (-12 ... -26 %)
-    case_kw, flow_kw = scheme_options("friction")
-    s = impact.run_one(lobovsky(30, T_end=8.0, **case_kw), **flow_kw)["summary"]
+    # Asserted: the bounds that held in every sample measured (C = 0.18 ... 0.26); the
+    # two that did not are the xfail test below
+    s = h30_friction
     _common_bounds(s)
     assert s["nodes_lost"] == 0
     assert s["nn_p1_min"] >= 0.5 * (1 - 1e-12)     # pairs pushed to 0.5 h, up to round-off
@@ -91,18 +101,37 @@ def test_lobovsky_h30_friction_scheme_to_T8():
 
 
 @pytest.mark.slow
-def test_koshizuka_oka_a20_friction_scheme_to_T12():
+@pytest.mark.xfail(strict=False, reason="open (docs/impact.md): the run-up jet's fastest node "
+                   "spikes to 2.26-3.01 sqrt(2gH0) (the solved wall rows under the one-node "
+                   "sheet) and the window [2.5, 2.7] is 11-26 % low in most samples")
+def test_lobovsky_h30_friction_scheme_speed_and_impact_window(h30_friction):
+    s = h30_friction
+    assert s["vmax_ratio"] <= 2.5
+    assert abs(s["sensor_medians"][0] / s["sensor_medians_exp"][0] - 1) <= 0.25
+
+
+@pytest.mark.slow
+def test_koshizuka_oka_a20_friction_scheme_to_T12(ko20_friction):
     # the volume, node-count, spacing and energy bounds hold in the K&O tank with the
-    # friction scheme in every sample measured; nodes still leave over the 4a wall top
-    # in some (0-6, with their mass), so those two bounds are open (docs/impact.md)
-    case_kw, flow_kw = scheme_options("friction")
-    s = impact.run_one(dam_break(20, T_end=12.0, **case_kw), **flow_kw)["summary"]
+    # friction scheme in every sample measured; the node-loss, mass and speed bounds are
+    # the xfail test below
+    s = ko20_friction
     assert s["error"] is None and s["dV_max_pct"] <= 2.0
     lo, hi = s["n_fluid_range_pct"]
     assert -25 <= lo and hi <= 25
     assert s["nn_min"] >= 0.2 and s["wall_min"] >= 0.2 and s["halved_pct"] < 1.0
     assert s["energy_max_rel"] <= 0.01
     assert s["nn_p1_min"] >= 0.5 * (1 - 1e-12)
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=False, reason="open (docs/impact.md): 0-6 nodes leave over the 4a "
+                   "wall tops with their mass (0.27 %), and the fastest node reaches 2.24-2.97 "
+                   "sqrt(2gH0) over three samples")
+def test_koshizuka_oka_a20_friction_scheme_loses_no_node(ko20_friction):
+    s = ko20_friction
+    assert s["nodes_lost"] == 0 and s["mass_change_max_pct"] <= 0.1
+    assert s["vmax_ratio"] <= 2.5
 
 
 def test_friction_options_reach_the_friction_rows():
