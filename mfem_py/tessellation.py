@@ -224,16 +224,20 @@ def _csr_groups(labels, n_groups):
 
 
 def _adjacent_pairs(nb):
-    """Each pair of adjacent simplices once: ``(s, ks, t, kt)`` with ``s < t``, ``ks`` /
-    ``kt`` the local index of the vertex of ``s`` / ``t`` opposite their shared facet."""
+    """Each pair of adjacent simplices once: ``(s, ks, t)`` with ``s < t``, ``ks`` the
+    local index of the vertex of ``s`` opposite their shared facet
+    (:func:`_opposite` gives that of ``t``)."""
     S, d1 = nb.shape
     s = np.repeat(np.arange(S), d1)
     ks = np.tile(np.arange(d1), S)
     t = nb.ravel()
     m = t > s
-    s, ks, t = s[m], ks[m], t[m]
-    kt = np.argmax(nb[t] == s[:, None], axis=1)
-    return s, ks, t, kt
+    return s[m], ks[m], t[m]
+
+
+def _opposite(nb, s, t):
+    """Local index of the vertex of ``t`` opposite the facet it shares with ``s``."""
+    return np.argmax(nb[t] == s[:, None], axis=1)
 
 
 def _sphere_residual(x, c, r):
@@ -245,12 +249,14 @@ def _sphere_residual(x, c, r):
     return np.abs(np.sqrt(d2) - r)
 
 
-def _core_groups(pl, simp, nb, robust, c, r, tol, agree=False):
+def _core_groups(pl, simp, nb, robust, c, r, tol, agree=False, adj=None):
     """Groups of robust (non-sliver) simplices: neighbours each of whose opposite
     vertex lies within the tolerance of the other's circumsphere, connected.
     With ``agree``, neighbours must also have centres and radii within the tolerance
     (for slivers, whose spheres are ill-conditioned: two nearly coplanar slivers of
     radius 1e8 h fit each other's nodes and nothing else).
+
+    ``adj``: the adjacent pairs of ``nb`` (:func:`_adjacent_pairs`), if known.
 
     Returns ``label`` (``-1`` for the other simplices) and the groups' spheres
     (mean centre and radius of their members). A group with a node farther
@@ -258,9 +264,10 @@ def _core_groups(pl, simp, nb, robust, c, r, tol, agree=False):
     not) is split into its simplices and logged.
     """
     S = len(simp)
-    s, ks, t, kt = _adjacent_pairs(nb)
+    s, ks, t = _adjacent_pairs(nb) if adj is None else adj
     m = robust[s] & robust[t]
-    s, ks, t, kt = s[m], ks[m], t[m], kt[m]
+    s, ks, t = s[m], ks[m], t[m]
+    kt = _opposite(nb, s, t)
     ptol = np.minimum(tol[s], tol[t])
     fit = ((_sphere_residual(pl[simp[t, kt]], c[s], r[s]) <= ptol)
            & (_sphere_residual(pl[simp[s, ks]], c[t], r[t]) <= ptol))
@@ -345,7 +352,7 @@ def _attach(pl, simp, nb, label, gc, gr, tol, free, target, sweeps=4):
     return label, (np.concatenate(edges) if edges else np.zeros((0, 2), np.int64))
 
 
-def _sliver_groups(pl, simp, nb, rest, c, r, tol, lmax):
+def _sliver_groups(pl, simp, nb, rest, c, r, tol, lmax, adj=None):
     """Elements of the slivers ``rest`` that joined no group.
 
     Those whose spheres agree and are no larger than their longest edge group like
@@ -360,7 +367,7 @@ def _sliver_groups(pl, simp, nb, rest, c, r, tol, lmax):
     """
     with np.errstate(invalid="ignore"):
         sized = rest & (r <= lmax)
-    label, gc, gr = _core_groups(pl, simp, nb, sized, c, r, tol, agree=True)
+    label, gc, gr = _core_groups(pl, simp, nb, sized, c, r, tol, agree=True, adj=adj)
     alone = np.flatnonzero(rest & ~sized)
     label[alone] = len(gr) + np.arange(alone.size)
     return label, np.r_[gc, c[alone]], np.r_[gr, r[alone]]
@@ -886,7 +893,8 @@ class Tessellation:
         robust = ~flat & ~self._sliver
         pl, simp = self._local, self.simplices
         nb = self.neighbors
-        label, gc, gr = _core_groups(pl, simp, nb, robust, c, r, tol)
+        adj = _adjacent_pairs(nb)
+        label, gc, gr = _core_groups(pl, simp, nb, robust, c, r, tol, adj=adj)
         # 1. robust simplices left alone join a neighbouring group of several whose
         # (averaged, better conditioned) sphere fits their nodes
         size = np.bincount(label[robust], minlength=len(gr))
@@ -904,7 +912,7 @@ class Tessellation:
         # 3. left-over slivers: groups of their own (see _sliver_groups)
         rest = (label < 0) & ~flat
         if rest.any():
-            lab_s, sc, sr = _sliver_groups(pl, simp, nb, rest, c, r, tol, self._lmax)
+            lab_s, sc, sr = _sliver_groups(pl, simp, nb, rest, c, r, tol, self._lmax, adj)
             label[rest] = len(gr) + lab_s[rest]
             gc, gr = np.r_[gc, sc], np.r_[gr, sr]
             core[rest] = True
