@@ -79,6 +79,11 @@ REMEDIES = {
                                                            "insert_radius": 1.0},
     "friction + level-set filter (levelset_band 0.5)": {**SCHEMES["friction"],
                                                         "levelset_band": 0.5},
+    "friction + sheet limit 2 + separation 1.25": {**SCHEMES["friction"], "sheet_pressure": 2.0,
+                                                   "wall_separation": 1.25},
+    "friction + sheet limit + separation + insertion away from the surface": {
+        **SCHEMES["friction"], "sheet_pressure": 2.0, "wall_separation": 1.25,
+        "insert_surface": False},
 }
 
 #: Snapshot times (T) of the Lobovský runs: impact, run-up, plunging jet, re-entry.
