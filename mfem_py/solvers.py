@@ -86,33 +86,6 @@ def _gauss_seidel(A, x, b, forward=True, backward=True):
         pyamg.amg_core.gauss_seidel(A.indptr, A.indices, A.data, x, b, n - 1, -1, -1)
 
 
-class _Injection:
-    """A prolongator with at most one entry per row (unsmoothed aggregation's tentative
-    ``T``) applied by indexing: ``T @ x_c`` and ``Tᵀ @ r`` as gather and ``bincount``,
-    the same sums in the same order as the CSR products, without their dispatch cost."""
-
-    def __init__(self, P):
-        P = sp.csr_matrix(P)
-        self.rows = np.flatnonzero(np.diff(P.indptr))
-        self.cols, self.vals = P.indices, P.data
-        self.n, self.nc = P.shape
-
-    @staticmethod
-    def applies(P):
-        """Whether ``P`` (CSR) has at most one entry per row."""
-        return bool(np.all(np.diff(P.indptr) <= 1))
-
-    def prolong(self, xc):
-        """``P @ xc``."""
-        y = np.zeros(self.n)
-        y[self.rows] = self.vals * xc[self.cols]
-        return y
-
-    def restrict(self, r):
-        """``Pᵀ @ r``."""
-        return np.bincount(self.cols, weights=self.vals * r[self.rows], minlength=self.nc)
-
-
 class _VCycle:
     """One V-cycle of a PyAMG hierarchy as a preconditioner, without PyAMG's per-call overhead.
 
@@ -137,8 +110,7 @@ class _VCycle:
 
     @classmethod
     def from_levels(cls, A, P, R, smoothing="symmetric"):
-        """V-cycle on explicit levels: CSR matrices ``A`` (fine to coarse), ``P``, ``R``
-        (an entry ``None``: the transpose of its ``P``)."""
+        """V-cycle on explicit levels: CSR matrices ``A`` (fine to coarse), ``P``, ``R``."""
         self = cls.__new__(cls)
         self._setup(A, P, R, smoothing)
         return self
@@ -149,11 +121,6 @@ class _VCycle:
             raise ValueError(f"smoothing must be 'symmetric' or 'split', got {smoothing!r}")
         self.split = smoothing == "split"
         self.A, self.P, self.R = A, P, R
-        # R None: Pᵀ, by indexing where P is an injection (one entry per row)
-        self._inj = [_Injection(p) if r is None and _Injection.applies(p) else None
-                     for p, r in zip(P, R)]
-        self.R = [sp.csr_matrix(p.T) if r is None and inj is None else r
-                  for p, r, inj in zip(P, R, self._inj)]
         self.lu = splu(sp.csc_matrix(A[-1]))
         n = A[0].shape[0]
         self.shape = (n, n)
@@ -168,11 +135,7 @@ class _VCycle:
         A = self.A[level]
         x = np.zeros_like(b)
         self._smooth(A, x, b, post=False)
-        inj = self._inj[level]
-        if inj is None:
-            x += self.P[level] @ self._cycle(level + 1, self.R[level] @ (b - A @ x))
-        else:
-            x += inj.prolong(self._cycle(level + 1, inj.restrict(b - A @ x)))
+        x += self.P[level] @ self._cycle(level + 1, self.R[level] @ (b - A @ x))
         self._smooth(A, x, b, post=True)
         return x
 
@@ -218,7 +181,7 @@ def _two_level_aggregation(A, smoothing="symmetric"):
     T = sp.csr_matrix((B[rows] / norm[agg], (rows, agg)), shape=(n, nc))
     R = sp.csr_matrix(T.T)
     Ac = sp.csr_matrix(R @ (A @ T))
-    return _VCycle.from_levels([A, Ac], [T], [None], smoothing)
+    return _VCycle.from_levels([A, Ac], [T], [R], smoothing)
 
 
 def _preconditioner(ml, options, smoothing="symmetric"):

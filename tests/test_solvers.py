@@ -236,25 +236,6 @@ def test_lean_two_level_aggregation_is_pyamgs_hierarchy(smoothing, system):
     assert _two_level_aggregation(sp.identity(8, format="csr")) is None
 
 
-def test_injection_products_are_the_csr_products_bit_for_bit():
-    # an aggregation prolongator (one entry per row, some rows in no aggregate): the
-    # indexed products sum the same terms in the same order as CSR's
-    from mfem_py.solvers import _Injection
-    rng = np.random.default_rng(11)
-    n, nc = 200, 31
-    rows = np.flatnonzero(rng.random(n) < 0.9)
-    P = sp.csr_matrix((rng.normal(size=rows.size), (rows, rng.integers(0, nc, rows.size))),
-                      shape=(n, nc))
-    assert _Injection.applies(P)
-    inj = _Injection(P)
-    xc, r = rng.normal(size=nc), rng.normal(size=n)
-    assert np.array_equal(inj.prolong(xc), P @ xc)
-    assert np.array_equal(inj.restrict(r), sp.csr_matrix(P.T) @ r)
-    P2 = P.tolil()
-    P2[rows[0], (P.indices[0] + 1) % nc] = 1.0  # two entries in a row: not an injection
-    assert not _Injection.applies(sp.csr_matrix(P2))
-
-
 def test_principal_submatrix_is_fancy_indexing(system):
     from mfem_py.solvers import _principal_submatrix
     _, K, b = system
