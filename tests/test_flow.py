@@ -222,6 +222,7 @@ def test_bad_fluid_properties(kw, match):
     (dict(levelset_band=0.0), "levelset_band"),
     (dict(wall_separation=-1.0), "wall_separation"),
     (dict(levelset_band=0.5, levelset_depth=np.inf), "levelset_depth"),
+    (dict(levelset_depth=1.0), "levelset_depth needs levelset_band"),
     (dict(pressure_solver="petsc"), "unknown linear solver"),
 ])
 def test_bad_solver_parameters(kw, match):
@@ -230,6 +231,14 @@ def test_bad_solver_parameters(kw, match):
     args.update(kw)
     with pytest.raises(ValueError, match=match):
         FlowSolver(state, FluidProperties(), **args)
+
+
+def test_the_level_set_filter_is_refused_in_3d_before_the_first_step():
+    g = np.arange(3, dtype=float)
+    cube = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3) * 0.01
+    state = ParticleState.from_points(cube, np.zeros(len(cube), bool))
+    with pytest.raises(ValueError, match="level-set filter is implemented for 2-D"):
+        FlowSolver(state, FluidProperties(gravity=(0, 0, -9.81)), 0.01, levelset_band=0.5)
 
 
 @pytest.mark.parametrize("kw", [dict(cfl="0.2"), dict(h="0.01"), dict(insert_every=1.5)])

@@ -95,14 +95,9 @@ def test_a_keep_rule_adds_only_valid_elements():
 
 
 def test_the_filter_refuses_3d():
-    from mfem_py.flow import FlowConfig
-    cfg = FlowConfig(h=1.0, levelset_band=0.5)
-    assert cfg.levelset_depth is None
-    with pytest.raises(ValueError, match="levelset_depth needs levelset_band"):
-        FlowConfig(h=1.0, levelset_depth=1.0)
+    # called directly (the flow solver refuses it earlier: tests/test_flow.py)
     g = np.arange(3, dtype=float)
     cube = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3)
     t = Tessellation(cube, alpha=1.25, h=1.0)
     with pytest.raises(ValueError, match="2-D"):
         LevelSetFilter(0.5, None, np.zeros((1, 4), int), np.arange(len(cube)))(t, t.kept)
-
