@@ -867,3 +867,25 @@ def test_direct_pressure_solve_matches_cg_after_20_dam_break_steps():
     assert np.array_equal(a.ids, b.ids) and len(a.ids) == len(x0)
     assert np.abs(a.x - x0).max() > 0.1 * h  # the column has started to collapse
     assert np.abs(a.x - b.x).max() < 1e-9 * h
+
+
+def test_spreading_never_pushes_a_node_out_of_the_domain():
+    # above a wall's top no wall keeps a node in the tank: a pair there whose push
+    # would carry one node across the wall's line stays put (position-only node
+    # management must not take fluid out of the case); a pair in the tank is spread
+    a = 0.146
+    h = a / 10
+    state, walls = dam_break_state(h)
+    W, top = 4 * a, 2 * a
+    pairs = np.array([[W - 0.05 * h, top + 5 * h], [W - 0.35 * h, top + 5 * h],
+                      [2 * a, 1.5 * a], [2 * a + 0.3 * h, 1.5 * a]])
+    state = state.append_fluid(pairs, np.zeros_like(pairs), np.zeros(4))
+    state.mass = np.ones(len(state.ids))
+    sol = FlowSolver(state, FluidProperties(), h, walls=walls, spread_gamma=0.5)
+    x = sol._spread(sol.state, sol.state.fluid)
+    assert not walls.escaped(x).any()
+    np.testing.assert_array_equal(x[-4:-2], pairs[:2])
+    assert np.linalg.norm(x[-1] - x[-2]) == pytest.approx(0.5 * h, rel=1e-9)
+    # without the domain test the first pair would be spread, one node out of the tank
+    far = pairs[:2].mean(axis=0) + [0.25 * h, 0.0]
+    assert walls.escaped(far[None])[0]

@@ -356,12 +356,13 @@ class FlowSolver:
 
     def _spread(self, s, movable):
         """Phase 8d: fluid pairs closer than ``spread_gamma h`` pushed apart to it, unless a
-        node would end nearer a wall than the keep-out clearance (or ``0.2 h``)."""
+        node would end nearer a wall than the keep-out clearance (or ``0.2 h``) or outside
+        the walls' domain: above a wall's top nothing else keeps a pushed node in the case."""
         c = self.config
         clear = (c.wall_clearance or 0.2) * c.h
 
         def allowed(y):
-            return self.walls.distance(y)[0] >= clear
+            return (self.walls.distance(y)[0] >= clear) & ~self.walls.escaped(y)
 
         x, moved = nodes.spread_close_pairs(s.x, s.mass, movable, c.spread_gamma * c.h,
                                             allowed)
