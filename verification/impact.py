@@ -84,6 +84,9 @@ REMEDIES = {
     "friction + sheet limit + separation + insertion away from the surface": {
         **SCHEMES["friction"], "sheet_pressure": 2.0, "wall_separation": 1.25,
         "insert_surface": False},
+    "friction + sheet limit + separation 4 h + insertion away from the surface": {
+        **SCHEMES["friction"], "sheet_pressure": 2.0, "wall_separation": 4.0,
+        "insert_surface": False},
 }
 
 #: Snapshot times (T) of the Lobovský runs: impact, run-up, plunging jet, re-entry.
