@@ -886,6 +886,6 @@ def test_spreading_never_pushes_a_node_out_of_the_domain():
     assert not walls.escaped(x).any()
     np.testing.assert_array_equal(x[-4:-2], pairs[:2])
     assert np.linalg.norm(x[-1] - x[-2]) == pytest.approx(0.5 * h, rel=1e-9)
-    # without the domain test the first pair would be spread, one node out of the tank
-    far = pairs[:2].mean(axis=0) + [0.25 * h, 0.0]
-    assert walls.escaped(far[None])[0]
+    # without the domain test the first pair would be spread: equal masses share the
+    # 0.2 h gap, so the first node would move 0.1 h, out of the tank
+    assert walls.escaped(pairs[:1] + [0.1 * h, 0.0])[0]

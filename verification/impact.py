@@ -57,6 +57,12 @@ G, RHO, H_LOB = 9.81, 1000.0, 0.3
 OFF = {"wall_clearance": None, "merge_gamma": None, "shift": None, "volume_correction": None,
        "volume_relax": None}
 
+#: The combination measured best against the K&O wall-top losses (docs/impact.md, "The
+#: spacing floor at the wall tops"): the friction scheme with the sheet limit, a separation
+#: band of the sheet's thickness and insertion away from the free surface.
+SHEET_LIMIT = {**SCHEMES["friction"], "sheet_pressure": 2.0, "wall_separation": 4.0,
+               "insert_surface": False}
+
 #: One row per remedy of the study (Lobovský, h = H/30), cumulative where named so.
 REMEDIES = {
     "none (wall step undone, insertion 1.0)": OFF,
@@ -82,11 +88,8 @@ REMEDIES = {
     "friction + sheet limit 2 + separation 1.25": {**SCHEMES["friction"], "sheet_pressure": 2.0,
                                                    "wall_separation": 1.25},
     "friction + sheet limit + separation + insertion away from the surface": {
-        **SCHEMES["friction"], "sheet_pressure": 2.0, "wall_separation": 1.25,
-        "insert_surface": False},
-    "friction + sheet limit + separation 4 h + insertion away from the surface": {
-        **SCHEMES["friction"], "sheet_pressure": 2.0, "wall_separation": 4.0,
-        "insert_surface": False},
+        **SHEET_LIMIT, "wall_separation": 1.25},
+    "friction + sheet limit + separation 4 h + insertion away from the surface": SHEET_LIMIT,
 }
 
 #: Snapshot times (T) of the Lobovský runs: impact, run-up, plunging jet, re-entry.
