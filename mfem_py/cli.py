@@ -23,6 +23,8 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
+from .schemes import SCHEMES
+
 __all__ = ["main", "build_parser"]
 
 
@@ -85,10 +87,12 @@ def _add_run_options(p):
                         "(dimensionless, 0: off)")
     p.add_argument("--alpha", type=_POSITIVE, default=1.25,
                    help="alpha-shape parameter: keep elements with circumradius < alpha*h")
-    p.add_argument("--scheme", choices=["default", "friction"], default="default",
+    p.add_argument("--scheme", choices=list(SCHEMES), default="default",
                    help="MFEM option set: friction = log-law wall function, dense-node merge "
-                        "0.5 and spacing floor 0.5 (for wall loads after an impact; see "
-                        "docs/impact.md); options given explicitly win")
+                        "0.5 and spacing floor 0.5 (for wall loads after an impact); sheet = "
+                        "friction with the run-up sheet kept in the tank (wall-row pressure "
+                        "limit, wall-top separation, no insertion at the free surface); see "
+                        "docs/impact.md; options given explicitly win")
     p.add_argument("--dense-beta", type=_POSITIVE, default=None,
                    help="merge an interior fluid node whose lumped measure is below "
                         "beta*h^dim with its nearest neighbour (dimensionless; default: off)")
@@ -231,7 +235,7 @@ class _Mistake(Exception):
 def _options(recipe):
     if recipe["method"] == "sph":
         return {"wall": recipe["sph_wall"]}
-    from .schemes import SCHEMES, split_options
+    from .schemes import split_options
     opts = {k: recipe[k] for k in ("cfl", "dt_max", "theta", "stabilization", "alpha")}
     # the flags' and the schemes' flow options (recipes of earlier runs lack some keys)
     extra = {"dense_beta", "spread_gamma"}.union(*(split_options(o)[1] for o in SCHEMES.values()))

@@ -10,6 +10,13 @@ volume relaxation restores the whole volume deficit every step (the contacts
 that re-tessellation makes after the impact add area every step, faster than
 a tenth per step restores it), and drops meeting a side wall take no solved
 wall pressure (which kicked them down the wall faster than they fell).
+``"sheet"`` is the friction scheme with the run-up sheet treated so that it
+stays in a tank whose walls it climbs: the solved wall rows beside a one-node
+sheet limited to ``|p| <= 2 rho g h`` (their pressure swings kick the sheet
+off the wall), a node passing a wall top within 4 h (the sheet's thickness)
+losing its velocity into the wall, and insertion kept away from the free
+surface (which fed the sheet). Its measured figures and failures are in
+docs/impact.md ("The spacing floor at the wall tops").
 """
 from __future__ import annotations
 
@@ -21,6 +28,8 @@ SCHEMES = {
     "friction": {"wall": "wallfunction", "dense_beta": 0.5, "spread_gamma": 0.5,
                  "volume_relax": 1.0, "drop_film": True},
 }
+SCHEMES["sheet"] = {**SCHEMES["friction"], "sheet_pressure": 2.0, "wall_separation": 4.0,
+                    "insert_surface": False}
 
 #: Options that belong to the case (its walls' condition), not to the flow solver.
 CASE_OPTIONS = ("wall",)

@@ -171,6 +171,21 @@ def test_friction_scheme_sets_its_options_and_explicit_ones_win(cwd):
     assert b["config"]["dense_beta"] == 0.3 and b["config"]["spread_gamma"] == 0.5
 
 
+def test_sheet_scheme_reaches_the_solver_with_the_friction_options(cwd):
+    import json
+    from mfem_py.cli import main
+    from mfem_py.schemes import SCHEMES
+    rc = main(["run", "lobovsky", "--resolution", "6", "--t-end", "0.02", "--frames", "1",
+               "--no-vtu", "--scheme", "sheet", "--out", "o"])
+    assert rc == 0
+    config = json.loads((cwd / "o" / "run.json").read_text())["params"]["config"]
+    assert SCHEMES["sheet"] == {**SCHEMES["friction"], "sheet_pressure": 2.0,
+                                "wall_separation": 4.0, "insert_surface": False}
+    for key, value in SCHEMES["sheet"].items():  # False (no insertion at the surface) too
+        if key != "wall":
+            assert config[key] == value, key
+
+
 def test_scheme_is_refused_for_sph(cwd, capsys):
     from mfem_py.cli import main
     rc = main(["run", "lobovsky", "--method", "sph", "--scheme", "friction", "--out", "o"])

@@ -10,7 +10,7 @@ import pytest
 from _scripts import load
 
 from mfem_py.cases import dam_break, lobovsky
-from mfem_py.schemes import scheme_options, split_options
+from mfem_py.schemes import scheme_options
 
 impact = load("verification/impact.py")
 
@@ -56,7 +56,7 @@ def test_koshizuka_oka_a15_sheet_limit_and_separation_to_T12():
     # and at a/15 v max stayed <= 2.15; its a/40 samples still lose nodes, and here p1 dips
     # to 0.49999 h at 5 of 1,206 steps, where the spacing floor's passes end with pairs at
     # 0.498 h left (neither asserted)
-    case_kw, flow_kw = split_options(impact.SHEET_LIMIT)
+    case_kw, flow_kw = scheme_options("sheet")
     s = impact.run_one(dam_break(15, T_end=12.0, **case_kw), **flow_kw)["summary"]
     assert s["T_reached"] == pytest.approx(12.0)
     _common_bounds(s)

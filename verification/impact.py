@@ -58,10 +58,8 @@ OFF = {"wall_clearance": None, "merge_gamma": None, "shift": None, "volume_corre
        "volume_relax": None}
 
 #: The combination measured best against the K&O wall-top losses (docs/impact.md, "The
-#: spacing floor at the wall tops"): the friction scheme with the sheet limit, a separation
-#: band of the sheet's thickness and insertion away from the free surface.
-SHEET_LIMIT = {**SCHEMES["friction"], "sheet_pressure": 2.0, "wall_separation": 4.0,
-               "insert_surface": False}
+#: spacing floor at the wall tops"): the scheme ``"sheet"``.
+SHEET_LIMIT = SCHEMES["sheet"]
 
 #: One row per remedy of the study (Lobovský, h = H/30), cumulative where named so.
 REMEDIES = {
