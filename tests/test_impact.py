@@ -53,14 +53,13 @@ def test_koshizuka_oka_a15_sheet_limit_and_separation_to_T12():
     # the friction scheme with the sheet limit, a separation band of the sheet's thickness
     # and insertion away from the surface (docs/impact.md, "The spacing floor at the wall
     # tops"): at a/15 and a/20 no node left in any of five Courant numbers (0.23 ... 0.27),
-    # and at a/15 v max stayed <= 2.15; its a/40 samples still lose nodes, and here p1 dips
-    # to 0.49999 h at 5 of 1,206 steps, where the spacing floor's passes end with pairs at
-    # 0.498 h left (neither asserted)
+    # and at a/15 v max stayed <= 2.15; its a/40 samples still lose nodes (not asserted)
     case_kw, flow_kw = scheme_options("sheet")
     s = impact.run_one(dam_break(15, T_end=12.0, **case_kw), **flow_kw)["summary"]
     assert s["T_reached"] == pytest.approx(12.0)
     _common_bounds(s)
     assert s["nodes_lost"] == 0 and s["vmax_ratio"] <= 2.5
+    assert s["nn_p1_min"] >= 0.5 * (1 - 1e-8)      # the spacing floor's passes run to the end
 
 
 @pytest.mark.slow

@@ -105,6 +105,20 @@ def test_spreading_pushes_pairs_to_the_floor_about_their_mass_centre():
     np.testing.assert_array_equal(y[untouched], x[untouched])
 
 
+def test_spreading_repeats_until_no_pair_is_left_and_warns_at_its_cap(caplog):
+    # a row 0.4 apart under a floor of 0.5: each push closes the next gap, so the floor
+    # takes many passes (more than the ten it once had) and keeps the row's mass centre
+    x = np.column_stack([np.arange(8) * 0.4, np.zeros(8)])
+    y, moved = spread_close_pairs(x, np.ones(8), np.ones(8, bool), 0.5, passes=1000)
+    assert np.diff(y[:, 0]).min() >= 0.5 * (1 - 1e-8) and moved > 10
+    assert y[:, 0].mean() == pytest.approx(x[:, 0].mean(), rel=1e-12)
+    assert not caplog.records
+    with caplog.at_level("WARNING", logger="mfem_py.flow.nodes"):
+        y, _ = spread_close_pairs(x, np.ones(8), np.ones(8, bool), 0.5, passes=10)
+    assert np.diff(y[:, 0]).min() < 0.5 * (1 - 1e-8)
+    assert "pair(s) closer than 0.5 left after 10 passes" in caplog.text
+
+
 def test_spreading_keeps_pairs_that_would_end_where_they_may_not():
     x = np.array([[0.0, 0.0], [0.3, 0.0], [5.0, 0.0], [5.3, 0.0]])
     y, moved = spread_close_pairs(x, np.ones(4), np.ones(4, bool), 0.5,

@@ -31,8 +31,12 @@ honest.
 
 from __future__ import annotations
 
+import logging
+
 import numpy as np
 from scipy.spatial import cKDTree
+
+logger = logging.getLogger(__name__)
 
 __all__ = ["merge_coincident", "mutual_close_pairs", "merge_close_pairs", "merge_dense",
            "spread_close_pairs", "remove_near_walls",
@@ -217,14 +221,15 @@ def merge_close_pairs(x, v, p, mass, fluid, radius, passes=None):
     return x, v, p, mass, drop
 
 
-def spread_close_pairs(x, mass, movable, radius, allowed=None, passes=10):
+def spread_close_pairs(x, mass, movable, radius, allowed=None, passes=None):
     """Push mutual-nearest pairs of ``movable`` nodes closer than ``radius`` apart to ``radius``.
 
     Each node of a pair moves along the line joining them, by the share of the
     gap that keeps the pair's mass centre fixed (the heavier node moves less),
     so mass, momentum and potential energy are unchanged; velocities stay. The
-    pairs of a pass are disjoint; passes repeat (up to ``passes``) while a
-    pushed node ends nearer than ``radius`` to a third one.
+    pairs of a pass are disjoint; passes repeat while a pushed node ends nearer
+    than ``radius`` to a third one, until no movable pair is left (or ``passes``
+    have run: a warning is logged then, since the floor does not hold).
 
     Parameters
     ----------
@@ -235,7 +240,8 @@ def spread_close_pairs(x, mass, movable, radius, allowed=None, passes=10):
     allowed : callable, optional
         ``allowed(y) -> ndarray of bool``: whether a node may end at ``y``
         (e.g. clear of the walls); a pair with a member not allowed stays put.
-    passes : int
+    passes : int, optional
+        Cap on the passes; default: the number of ``movable`` nodes.
 
     Returns
     -------
@@ -248,10 +254,15 @@ def spread_close_pairs(x, mass, movable, radius, allowed=None, passes=10):
     mass = np.asarray(mass, float)
     movable = np.asarray(movable, bool).copy()
     moved = 0
-    # pairs pushed to radius exactly must not come back through round-off
-    for _ in range(passes):
+    cap = int(movable.sum()) if passes is None else passes
+    for k in range(cap + 1):
+        # pairs pushed to radius exactly must not come back through round-off
         i, j = mutual_close_pairs(x, movable, radius * (1.0 - 1e-9))
         if i.size == 0:
+            break
+        if k == cap:
+            logger.warning("spacing floor: %d pair(s) closer than %.3g left after %d passes",
+                           i.size, radius, cap)
             break
         d = x[j] - x[i]
         r = np.linalg.norm(d, axis=1)
