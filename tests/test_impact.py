@@ -102,7 +102,7 @@ def ko20_friction():
 def test_lobovsky_h30_friction_scheme_to_T8(h30_friction):
     # the scheme for impact flows (docs/impact.md): log-law wall function, dense-node
     # merge, 0.5 h spacing floor, full volume relaxation, no solved pressure under drops.
-    # Asserted: the bounds that held in every sample measured (C = 0.18 ... 0.26); the
+    # Asserted: the bounds that held in every sample measured (C = 0.125 ... 0.26); the
     # two that did not are the xfail test below
     s = h30_friction
     _common_bounds(s)
@@ -116,8 +116,8 @@ def test_lobovsky_h30_friction_scheme_to_T8(h30_friction):
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=False, reason="open (docs/impact.md): the run-up jet's fastest node "
-                   "spikes to 2.26-3.01 sqrt(2gH0) (the solved wall rows under the one-node "
-                   "sheet) and the window [2.5, 2.7] is 11-26 % low in most samples")
+                   "spikes to 1.98-2.79 sqrt(2gH0) (the solved wall rows under the one-node "
+                   "sheet) and the window [2.5, 2.7] is 20-26 % low in four of five samples")
 def test_lobovsky_h30_friction_scheme_speed_and_impact_window(h30_friction):
     s = h30_friction
     assert s["vmax_ratio"] <= 2.5
@@ -139,9 +139,9 @@ def test_koshizuka_oka_a20_friction_scheme_to_T12(ko20_friction):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=False, reason="open (docs/impact.md): 0-6 nodes leave over the 4a "
-                   "wall tops with their mass (0.27 %), and the fastest node reaches 2.24-2.97 "
-                   "sqrt(2gH0) over three samples")
+@pytest.mark.xfail(strict=False, reason="open (docs/impact.md): 0-7 nodes leave over the 4a "
+                   "wall tops with their mass (up to 0.52 %), and the fastest node reaches "
+                   "2.16-2.97 sqrt(2gH0) over three samples")
 def test_koshizuka_oka_a20_friction_scheme_loses_no_node(ko20_friction):
     s = ko20_friction
     assert s["nodes_lost"] == 0 and s["mass_change_max_pct"] <= 0.1
