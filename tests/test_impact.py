@@ -148,6 +148,19 @@ def test_koshizuka_oka_a20_friction_scheme_loses_no_node(ko20_friction):
     assert s["vmax_ratio"] <= 2.5
 
 
+@pytest.mark.slow
+def test_koshizuka_oka_a20_sheet_scheme_to_T12():
+    # the scheme "sheet" at a/20 holds items 1-3 and loses no node (five Courant numbers
+    # lost none; one, C = 0.24, reached 2.70 sqrt(2gH0), not this one); a/40 loses 0-2 per
+    # sample (docs/impact.md, "The spacing floor at the wall tops")
+    case_kw, flow_kw = scheme_options("sheet")
+    s = impact.run_one(dam_break(20, T_end=12.0, **case_kw), **flow_kw)["summary"]
+    assert s["T_reached"] == pytest.approx(12.0)
+    _common_bounds(s)
+    assert s["nodes_lost"] == 0 and s["vmax_ratio"] <= 2.5
+    assert s["nn_p1_min"] >= 0.5 * (1 - 1e-8)
+
+
 def test_friction_options_reach_the_friction_rows():
     # verification/impact.py --friction --friction-option sheet_suction=2: the option joins
     # the friction rows' flow options (the default rows keep theirs)
