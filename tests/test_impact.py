@@ -26,9 +26,14 @@ def _common_bounds(s):
     assert s["energy_max_rel"] <= 0.01             # KE + PE never above E0 by more than 1 %
 
 
+def _summary(make_case, resolution, T_end, scheme="default"):
+    """The run summary of ``make_case(resolution)`` to ``T_end`` with the named scheme."""
+    case_kw, flow_kw = scheme_options(scheme)
+    return impact.run_one(make_case(resolution, T_end=T_end, **case_kw), **flow_kw)["summary"]
+
+
 def test_lobovsky_h15_through_the_impact():
-    res = impact.run_one(lobovsky(15, T_end=4.0))
-    s = res["summary"]
+    s = _summary(lobovsky, 15, 4.0)
     assert s["T_reached"] == pytest.approx(4.0)
     _common_bounds(s)
     assert s["nodes_lost"] == 0
@@ -40,8 +45,7 @@ def test_lobovsky_h15_friction_scheme_to_T8():
     # the fast version of the friction scheme's slow tests: the whole window at H/15 holds
     # the volume, mass, node-count, spacing, energy and level bounds and loses no node
     # (its coarse braked front is 0.08 late, as at H/20: not asserted, docs/impact.md)
-    case_kw, flow_kw = scheme_options("friction")
-    s = impact.run_one(lobovsky(15, T_end=8.0, **case_kw), **flow_kw)["summary"]
+    s = _summary(lobovsky, 15, 8.0, "friction")
     assert s["T_reached"] == pytest.approx(8.0)
     _common_bounds(s)
     assert s["nodes_lost"] == 0 and s["vmax_ratio"] <= 2.5
@@ -49,13 +53,14 @@ def test_lobovsky_h15_friction_scheme_to_T8():
     assert s["rms_H1"] <= 0.05 and s["rms_H3"] <= 0.05
 
 
-def test_koshizuka_oka_a15_sheet_limit_and_separation_to_T12():
+@pytest.mark.parametrize("resolution", [15, pytest.param(20, marks=pytest.mark.slow)])
+def test_koshizuka_oka_sheet_scheme_to_T12(resolution):
     # the friction scheme with the sheet limit, a separation band of the sheet's thickness
     # and insertion away from the surface (docs/impact.md, "The spacing floor at the wall
-    # tops"): at a/15 and a/20 no node left in any of five Courant numbers (0.23 ... 0.27),
-    # and at a/15 v max stayed <= 2.15; its a/40 samples still lose nodes (not asserted)
-    case_kw, flow_kw = scheme_options("sheet")
-    s = impact.run_one(dam_break(15, T_end=12.0, **case_kw), **flow_kw)["summary"]
+    # tops") holds items 1-3 and loses no node: at a/15 and a/20 none left in any of five
+    # Courant numbers (0.23 ... 0.27); at a/20, C = 0.24 (not this one) reached 2.70
+    # sqrt(2gH0), and the a/40 samples lose 0-2 nodes (neither asserted)
+    s = _summary(dam_break, resolution, 12.0, "sheet")
     assert s["T_reached"] == pytest.approx(12.0)
     _common_bounds(s)
     assert s["nodes_lost"] == 0 and s["vmax_ratio"] <= 2.5
@@ -67,7 +72,7 @@ def test_koshizuka_oka_a15_sheet_limit_and_separation_to_T12():
                    "T in [3, 5] lie 34-46 % above the experiment's, p1 is 0.465 h, KE + PE "
                    "peaks 2.1 % above E0 and a node leaves over the wall top")
 def test_lobovsky_h30_to_T8():
-    s = impact.run_one(lobovsky(30, T_end=8.0))["summary"]
+    s = _summary(lobovsky, 30, 8.0)
     _common_bounds(s)
     assert s["nodes_lost"] == 0 and s["vmax_ratio"] <= 2.5 and s["nn_p1_min"] >= 0.5
     assert abs(s["first_rise"] - s["first_rise_exp"]) <= 0.05
@@ -81,21 +86,19 @@ def test_lobovsky_h30_to_T8():
                    "count +31.5 % (insertion at the free surface) and 11 nodes over the 4a "
                    "wall top")
 def test_koshizuka_oka_a20_to_T12():
-    s = impact.run_one(dam_break(20, T_end=12.0))["summary"]
+    s = _summary(dam_break, 20, 12.0)
     _common_bounds(s)
     assert s["nodes_lost"] == 0 and s["vmax_ratio"] <= 2.5
 
 
 @pytest.fixture(scope="module")
 def h30_friction():
-    case_kw, flow_kw = scheme_options("friction")
-    return impact.run_one(lobovsky(30, T_end=8.0, **case_kw), **flow_kw)["summary"]
+    return _summary(lobovsky, 30, 8.0, "friction")
 
 
 @pytest.fixture(scope="module")
 def ko20_friction():
-    case_kw, flow_kw = scheme_options("friction")
-    return impact.run_one(dam_break(20, T_end=12.0, **case_kw), **flow_kw)["summary"]
+    return _summary(dam_break, 20, 12.0, "friction")
 
 
 @pytest.mark.slow
@@ -146,19 +149,6 @@ def test_koshizuka_oka_a20_friction_scheme_loses_no_node(ko20_friction):
     s = ko20_friction
     assert s["nodes_lost"] == 0 and s["mass_change_max_pct"] <= 0.1
     assert s["vmax_ratio"] <= 2.5
-
-
-@pytest.mark.slow
-def test_koshizuka_oka_a20_sheet_scheme_to_T12():
-    # the scheme "sheet" at a/20 holds items 1-3 and loses no node (five Courant numbers
-    # lost none; one, C = 0.24, reached 2.70 sqrt(2gH0), not this one); a/40 loses 0-2 per
-    # sample (docs/impact.md, "The spacing floor at the wall tops")
-    case_kw, flow_kw = scheme_options("sheet")
-    s = impact.run_one(dam_break(20, T_end=12.0, **case_kw), **flow_kw)["summary"]
-    assert s["T_reached"] == pytest.approx(12.0)
-    _common_bounds(s)
-    assert s["nodes_lost"] == 0 and s["vmax_ratio"] <= 2.5
-    assert s["nn_p1_min"] >= 0.5 * (1 - 1e-8)
 
 
 def test_friction_options_reach_the_friction_rows():

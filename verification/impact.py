@@ -57,10 +57,6 @@ G, RHO, H_LOB = 9.81, 1000.0, 0.3
 OFF = {"wall_clearance": None, "merge_gamma": None, "shift": None, "volume_correction": None,
        "volume_relax": None}
 
-#: The combination measured best against the K&O wall-top losses (docs/impact.md, "The
-#: spacing floor at the wall tops"): the scheme ``"sheet"``.
-SHEET_LIMIT = SCHEMES["sheet"]
-
 #: One row per remedy of the study (Lobovský, h = H/30), cumulative where named so.
 REMEDIES = {
     "none (wall step undone, insertion 1.0)": OFF,
@@ -86,8 +82,8 @@ REMEDIES = {
     "friction + sheet limit 2 + separation 1.25": {**SCHEMES["friction"], "sheet_pressure": 2.0,
                                                    "wall_separation": 1.25},
     "friction + sheet limit + separation + insertion away from the surface": {
-        **SHEET_LIMIT, "wall_separation": 1.25},
-    "friction + sheet limit + separation 4 h + insertion away from the surface": SHEET_LIMIT,
+        **SCHEMES["sheet"], "wall_separation": 1.25},
+    "friction + sheet limit + separation 4 h + insertion away from the surface": SCHEMES["sheet"],
 }
 
 #: Snapshot times (T) of the Lobovský runs: impact, run-up, plunging jet, re-entry.
