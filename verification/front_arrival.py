@@ -10,7 +10,8 @@ of it is what this script separates. Per scheme and level, to T = 2.8:
   of the far wall (``Z >= (1.61 - h)/H``);
 * the first rise of the raw probe, and the lead ``arrival - rise`` (a
   positive lead means the pressure rose before the body arrived);
-* the most fluid nodes ahead of the body's front at once before the body arrives.
+* the most fluid nodes ahead of the body's front at once before the body arrives;
+* the largest fluid node count over its start (insertion).
 
 With ``--variants`` it runs, at the first level, the friction scheme with one
 option changed at a time (:data:`VARIANTS`) instead.
@@ -51,6 +52,9 @@ VARIANTS = {
     "no dense-node merge": {"dense_beta": None},
     "no spacing floor": {"spread_gamma": None},
     "volume relaxation 0.1": {"volume_relax": 0.1},
+    "insertion threshold 0.8 h^2": {"insert_omega": 0.8},
+    "insertion threshold 0.7 h^2": {"insert_omega": 0.7},
+    "Courant number 0.125": {"cfl": 0.125},
     "slip walls": _SLIP,
     "slip walls, no merge": {**_SLIP, "dense_beta": None},
     "slip walls, no floor": {**_SLIP, "spread_gamma": None},
@@ -86,7 +90,7 @@ def run_front(n, scheme, changes=None):
     case = lobovsky(n, T_end=T_END, **case_kw)
     ahead, c0 = Ahead(), time.process_time()
     res = run(case, "mfem", callback=ahead, **flow_kw)
-    T, Z = (np.asarray(res.series[k], float) for k in ("T", "Z"))
+    T, Z, nf = (np.asarray(res.series[k], float) for k in ("T", "Z", "n_fluid"))
     Tp = np.asarray(res.probes["t"], float) * case.probes[0].factor
     P = np.asarray(res.probes["p_sensor1"], float) / (RHO * G * H_LOB)
     arrival = first_time(T, Z >= (L_TANK - case.h) / H_LOB)
@@ -97,6 +101,7 @@ def run_front(n, scheme, changes=None):
                         "Z_at": {f"{t:g}": float(np.interp(t, T, Z)) for t in Z_TIMES},
                         "arrival": arrival, "first_rise": rise, "lead": arrival - rise,
                         "most_ahead": int(np.max(np.asarray(ahead.count)[before], initial=0)),
+                        "nodes_max_pct": float(100 * (nf.max() / nf[0] - 1)),
                         "cpu_s": time.process_time() - c0}}
 
 
@@ -104,14 +109,15 @@ def markdown(results, rise_exp):
     """The table of the runs (named by their keys), with the experiment's first rise."""
     zs = " | ".join(f"Z at T = {t:g}" for t in Z_TIMES)
     L = [f"Experiment (Lobovský et al. 2014, sensor 1): first rise T = {rise_exp:.3f}.", "",
-         f"| run | {zs} | body arrival | first rise | lead | most nodes ahead | CPU s |",
-         "|---" * (len(Z_TIMES) + 6) + "|"]
+         f"| run | {zs} | body arrival | first rise | lead | most nodes ahead "
+         "| fluid nodes, most (%) | CPU s |",
+         "|---" * (len(Z_TIMES) + 7) + "|"]
     for name, r in results.items():
         s = r["summary"]
         L.append(f"| {name} | "
                  + " | ".join(f"{s['Z_at'][f'{t:g}']:.3f}" for t in Z_TIMES)
                  + f" | {s['arrival']:.3f} | {s['first_rise']:.3f} | {s['lead']:+.3f} | "
-                   f"{s['most_ahead']} | {s['cpu_s']:.0f} |")
+                   f"{s['most_ahead']} | {s['nodes_max_pct']:+.1f} | {s['cpu_s']:.0f} |")
     return "\n".join(L) + "\n"
 
 
