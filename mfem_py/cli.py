@@ -99,6 +99,10 @@ def _add_run_options(p):
     p.add_argument("--spread-gamma", type=_POSITIVE, default=None,
                    help="push fluid pairs closer than gamma*h apart to gamma*h about their "
                         "mass centre (dimensionless, above the merge's 0.4; default: off)")
+    p.add_argument("--insert-omega", type=_POSITIVE, default=None,
+                   help="node insertion: split a kept fluid element whose measure per "
+                        "sub-simplex exceeds omega*h^dim (dimensionless; default: 1.0; "
+                        "0.8 measured in docs/impact.md)")
     p.add_argument("--frames", type=_number(int, 1), default=None,
                    help="number of output times (VTU files and GIF frames)")
     p.add_argument("--no-vtu", action="store_true", help="do not write VTU/PVD files")
@@ -150,7 +154,7 @@ def build_parser():
 #: The options a resumed run takes from the command that started it.
 _RECIPE_KEYS = ("resolution", "t_end", "probes", "wall", "frames", "method", "sph_wall", "cfl",
                 "dt_max", "theta", "stabilization", "alpha", "dense_beta", "spread_gamma",
-                "no_vtu", "checkpoint_every")
+                "insert_omega", "no_vtu", "checkpoint_every")
 
 
 def _recipe(args):
@@ -238,7 +242,8 @@ def _options(recipe):
     from .schemes import split_options
     opts = {k: recipe[k] for k in ("cfl", "dt_max", "theta", "stabilization", "alpha")}
     # the flags' and the schemes' flow options (recipes of earlier runs lack some keys)
-    extra = {"dense_beta", "spread_gamma"}.union(*(split_options(o)[1] for o in SCHEMES.values()))
+    extra = {"dense_beta", "spread_gamma", "insert_omega"}.union(
+        *(split_options(o)[1] for o in SCHEMES.values()))
     for key in sorted(extra):
         if recipe.get(key) is not None:
             opts[key] = recipe[key]

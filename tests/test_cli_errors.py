@@ -13,6 +13,7 @@ ARGPARSE_MISTAKES = [
     ["--probes", "-1", "5"], ["--frames", "0"], ["--stabilization", "-1"],
     ["--stabilization", "nan"], ["--checkpoint-every", "0.05"], ["--checkpoint-every", "0"],
     ["--checkpoint-every", "-3"], ["--checkpoint-every", "0s"], ["--method", "fem"],
+    ["--insert-omega", "0"], ["--insert-omega", "-0.8"], ["--insert-omega", "nan"],
 ]
 
 
@@ -152,6 +153,18 @@ def test_wall_function_and_dense_merge_reach_the_run(cwd):
     assert meta["params"]["config"]["dense_beta"] == 0.5
     assert meta["params"]["config"]["spread_gamma"] == 0.5
     assert {w["condition"] for w in meta["params"]["case"]["walls"]} == {"WallFunction"}
+
+
+def test_insertion_threshold_reaches_the_solver(cwd):
+    # --insert-omega sets FlowConfig.insert_omega (run.json); without it the default 1.0 holds
+    import json
+    from mfem_py.cli import main
+    base = ["run", "lobovsky", "--resolution", "6", "--t-end", "0.02", "--frames", "1",
+            "--no-vtu", "--scheme", "friction"]
+    assert main(base + ["--insert-omega", "0.8", "--out", "a"]) == 0
+    assert main(base + ["--out", "b"]) == 0
+    a, b = (json.loads((cwd / d / "run.json").read_text())["params"]["config"] for d in "ab")
+    assert a["insert_omega"] == 0.8 and b["insert_omega"] == 1.0
 
 
 def test_friction_scheme_sets_its_options_and_explicit_ones_win(cwd):
