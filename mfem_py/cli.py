@@ -151,10 +151,13 @@ def build_parser():
     return p
 
 
+#: The flow options that have a flag of their own (off or the solver's default when not given).
+_FLOW_FLAGS = ("dense_beta", "spread_gamma", "insert_omega")
+
 #: The options a resumed run takes from the command that started it.
 _RECIPE_KEYS = ("resolution", "t_end", "probes", "wall", "frames", "method", "sph_wall", "cfl",
-                "dt_max", "theta", "stabilization", "alpha", "dense_beta", "spread_gamma",
-                "insert_omega", "no_vtu", "checkpoint_every")
+                "dt_max", "theta", "stabilization", "alpha", *_FLOW_FLAGS, "no_vtu",
+                "checkpoint_every")
 
 
 def _recipe(args):
@@ -242,8 +245,7 @@ def _options(recipe):
     from .schemes import split_options
     opts = {k: recipe[k] for k in ("cfl", "dt_max", "theta", "stabilization", "alpha")}
     # the flags' and the schemes' flow options (recipes of earlier runs lack some keys)
-    extra = {"dense_beta", "spread_gamma", "insert_omega"}.union(
-        *(split_options(o)[1] for o in SCHEMES.values()))
+    extra = set(_FLOW_FLAGS).union(*(split_options(o)[1] for o in SCHEMES.values()))
     for key in sorted(extra):
         if recipe.get(key) is not None:
             opts[key] = recipe[key]

@@ -11,10 +11,14 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["compare_with_experiment", "reference_for", "DamBreakReference",
-           "LobovskyReference", "NO_REFERENCE", "window_medians", "LOBOVSKY_WINDOWS"]
+           "LobovskyReference", "NO_REFERENCE", "window_medians", "first_rise",
+           "LOBOVSKY_WINDOWS"]
 
 #: What a case without matching experimental data reports.
 NO_REFERENCE = "no reference data for this geometry"
+
+#: Sensor 1's first rise: the first time p/(ρgH) exceeds this.
+RISE_LEVEL = 0.5
 
 #: Lobovský sensor-1 windows (T) and the experiment's medians of p/(ρgH) there.
 LOBOVSKY_WINDOWS = ((2.5, 2.7), (2.7, 3.0), (3.0, 3.5), (3.5, 4.0), (4.0, 5.0), (5.0, 6.0))
@@ -49,6 +53,12 @@ def compare_with_experiment(T, Z, tau=None, H=None, T_max=3.0):
                     "height_max_dev": float(np.abs(dh).max()) if dh.size else float("nan"),
                     "height_rms": float(np.sqrt(np.mean(dh ** 2))) if dh.size else float("nan")})
     return out
+
+
+def first_rise(T, P, level=RISE_LEVEL):
+    """The first ``T`` at which ``P`` (p/(ρgH)) exceeds ``level``; NaN if it never does."""
+    above = np.asarray(P, float) > level
+    return float(np.asarray(T, float)[np.argmax(above)]) if above.any() else float("nan")
 
 
 def window_medians(T, P, windows=LOBOVSKY_WINDOWS):
@@ -100,9 +110,8 @@ class LobovskyReference:
         if self.sensor in probes:
             T = np.asarray(probes["t"], float) * self.tscale
             P = np.asarray(probes[self.sensor], float) / self.rho_g_H
-            rise = np.flatnonzero(P > 0.5)
-            out["first_rise_T"] = float(T[rise[0]]) if rise.size else float("nan")
-            out["first_rise_T_exp"] = float(Te[np.argmax(Pe > 0.5)])
+            out["first_rise_T"] = first_rise(T, P)
+            out["first_rise_T_exp"] = first_rise(Te, Pe)
             out["sensor1_medians"] = window_medians(T, P)
             out["sensor1_medians_exp"] = window_medians(Te, Pe)
         for g in ("H1", "H3"):

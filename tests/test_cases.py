@@ -8,7 +8,8 @@ from mfem_py.cases import (Box, Case, CaseFileError, case_from_dict, dam_break,
                            dam_break_obstacle, get_case, hydrostatic, list_cases, load_case,
                            lobovsky, wavemaker)
 from mfem_py.driver import make_simulation, run
-from mfem_py.reference import NO_REFERENCE, DamBreakReference, LobovskyReference, reference_for
+from mfem_py.reference import (NO_REFERENCE, DamBreakReference, LobovskyReference, first_rise,
+                               reference_for)
 
 
 def _Z(res):
@@ -74,6 +75,17 @@ def test_references_follow_the_geometry():
     assert reference_for(dam_break(10, column_height=0.146)) is None
     res = run(dam_break(4, column_height=0.146, t_end=0.01), "mfem")
     assert res.summary["reference"] == NO_REFERENCE and "front_rms" not in res.summary
+
+
+def test_first_rise_is_the_first_sample_above_the_level():
+    # the experiment's own record: its first sample above 0.5 rho g H is at T = 2.445 (the
+    # issue's reference); a pressure that stays at or below the level has no rise
+    from mfem_py.data import load_lobovsky_pressure
+    Te, Pe, _ = load_lobovsky_pressure()
+    assert first_rise(Te, Pe) == pytest.approx(2.445, abs=5e-4)
+    T = np.array([0.0, 1.0, 2.0, 3.0])
+    assert first_rise(T, [0.0, 0.5, 0.7, 0.2]) == 2.0
+    assert np.isnan(first_rise(T, [0.0, 0.5, 0.5, 0.2]))
 
 
 def test_lobovsky_case_geometry_and_gauges():

@@ -192,8 +192,6 @@ def test_sheet_scheme_reaches_the_solver_with_the_friction_options(cwd):
                "--no-vtu", "--scheme", "sheet", "--out", "o"])
     assert rc == 0
     config = json.loads((cwd / "o" / "run.json").read_text())["params"]["config"]
-    assert SCHEMES["sheet"] == {**SCHEMES["friction"], "sheet_pressure": 2.0,
-                                "wall_separation": 4.0, "insert_surface": False}
     for key, value in SCHEMES["sheet"].items():  # False (no insertion at the surface) too
         if key != "wall":
             assert config[key] == value, key

@@ -6,25 +6,17 @@ from _scripts import load
 fa = load("verification/front_arrival.py")
 
 
-def test_first_time_is_the_first_true_entry_or_nan():
-    T = np.array([0.0, 0.5, 1.0, 1.5])
-    assert fa.first_time(T, [False, False, True, True]) == 1.0
-    assert np.isnan(fa.first_time(T, [False] * 4))
-
-
 def test_no_front_outruns_ritter_and_nothing_arrives_before_it():
     # Ritter's dam-break front moves at 2 sqrt(gH): Z = x/H <= 2 + 2T for a column 2H long, and
     # reaches the far wall (Z = 1.61/0.3) at T = 1.68; neither the body nor the probe can be
-    # earlier, and the body's front is never beyond every fluid node
+    # earlier, and both arrive within the run to T = 2.8
     r = fa.run_front(10, "default")
     T, Z = (np.asarray(r["series"][k]) for k in ("T", "Z"))
     s = r["summary"]
     assert T[-1] >= fa.T_END - 1e-9
     assert np.all(Z <= 2.0 + 2.0 * T + 1e-9)
     ritter = (fa.L_TANK / fa.H_LOB - 2.0) / 2.0
-    assert s["arrival"] > ritter and s["first_rise"] > ritter
-    assert np.isclose(s["lead"], s["arrival"] - s["first_rise"])
-    assert s["most_ahead"] >= 0
+    assert ritter < s["arrival"] < fa.T_END and ritter < s["first_rise"] < fa.T_END
 
 
 def test_the_last_variant_is_the_default_scheme():

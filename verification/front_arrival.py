@@ -37,6 +37,7 @@ from mfem_py.cases import lobovsky
 from mfem_py.data import load_lobovsky_pressure
 from mfem_py.driver import run
 from mfem_py.io import atomic_write_text, write_json
+from mfem_py.reference import first_rise
 from mfem_py.schemes import SCHEMES, scheme_options, split_options
 
 logger = logging.getLogger("verification.front_arrival")
@@ -65,12 +66,6 @@ VARIANTS = {
 }
 
 
-def first_time(T, mask):
-    """The first ``T`` where ``mask`` holds, NaN if it never does."""
-    mask = np.asarray(mask, bool)
-    return float(np.asarray(T, float)[np.argmax(mask)]) if mask.any() else float("nan")
-
-
 class Ahead:
     """Driver callback: the fluid nodes beyond the main body's front, every step."""
 
@@ -85,17 +80,20 @@ class Ahead:
 def run_front(n, scheme, changes=None):
     """One Lobovský run at H/n with ``scheme`` (its options updated by ``changes``) to
     T = 2.8; returns its series and figures."""
-    scheme_options(scheme)  # ValueError for an unknown scheme
-    case_kw, flow_kw = split_options({**SCHEMES[scheme], **(changes or {})})
+    case_kw, flow_kw = scheme_options(scheme)
+    case_changes, flow_changes = split_options(changes or {})
+    case_kw.update(case_changes)
+    flow_kw.update(flow_changes)
     case = lobovsky(n, T_end=T_END, **case_kw)
     ahead, c0 = Ahead(), time.process_time()
     res = run(case, "mfem", callback=ahead, **flow_kw)
     T, Z, nf = (np.asarray(res.series[k], float) for k in ("T", "Z", "n_fluid"))
     Tp = np.asarray(res.probes["t"], float) * case.probes[0].factor
     P = np.asarray(res.probes["p_sensor1"], float) / (RHO * G * H_LOB)
-    arrival = first_time(T, Z >= (L_TANK - case.h) / H_LOB)
-    rise = first_time(Tp, P > 0.5)
-    before = T < (arrival if np.isfinite(arrival) else np.inf)
+    # the body's arrival is the first T its front passes (L - h)/H, the same rule as a rise
+    arrival = first_rise(T, Z, level=(L_TANK - case.h) / H_LOB)
+    rise = first_rise(Tp, P)
+    before = T < np.nan_to_num(arrival, nan=np.inf)
     return {"series": {"T": T.tolist(), "Z": Z.tolist()},
             "summary": {"scheme": scheme, "resolution": n, "h": case.h,
                         "Z_at": {f"{t:g}": float(np.interp(t, T, Z)) for t in Z_TIMES},
@@ -157,7 +155,7 @@ def main(argv=None):
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     Te, Pe, _ = load_lobovsky_pressure()
-    rise_exp = first_time(Te, Pe > 0.5)
+    rise_exp = first_rise(Te, Pe)
     if args.variants:
         n, stem = args.levels[0], "front_arrival_variants"
         todo = {f"friction at H/{n}, {k}": (n, "friction", c) for k, c in VARIANTS.items()}

@@ -47,7 +47,7 @@ from mfem_py.data import load_lobovsky_level, load_lobovsky_pressure
 from mfem_py.driver import run
 from mfem_py.schemes import SCHEMES, scheme_options, split_options
 from mfem_py.io import atomic_write_text, write_json
-from mfem_py.reference import LOBOVSKY_WINDOWS, window_medians
+from mfem_py.reference import LOBOVSKY_WINDOWS, first_rise, window_medians
 
 logger = logging.getLogger("verification.impact")
 
@@ -168,8 +168,7 @@ def lobovsky_figures(a, probes, tscale):
     Te, Pe, _ = load_lobovsky_pressure()
     T = np.asarray(probes["t"], float) * tscale
     P = np.asarray(probes["p_sensor1"], float) / (RHO * G * H_LOB)
-    out = {"first_rise": float(T[np.argmax(P > 0.5)]) if (P > 0.5).any() else float("nan"),
-           "first_rise_exp": float(Te[np.argmax(Pe > 0.5)]),
+    out = {"first_rise": first_rise(T, P), "first_rise_exp": first_rise(Te, Pe),
            "sensor_medians": window_medians(T, P),
            "sensor_medians_exp": window_medians(Te, Pe),
            "pressure_noise": centred_noise(T, P), "pressure_noise_exp": centred_noise(Te, Pe)}
